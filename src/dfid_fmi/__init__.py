@@ -1,0 +1,19 @@
+"""dfid-fmi: drive file identification for FMU test-rig plants.
+
+The data flow: a target (time x channel) -> a rig plays a drive (time x channel) and returns a
+response -> an update law turns (drive, error, model) into the next drive -> a log row per
+iteration -> report.
+"""
+
+from .errors import (BuildError, CompilerNotFoundError, DfidError, DriveError, FmuKindError,
+                     FmuLoadError, StepError, VariableError)
+from .fmus import build_fmu, bundled_fmu, fmu_info
+from .rig import FmuRig, PythonRig, Rig
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "FmuRig", "PythonRig", "Rig", "bundled_fmu", "build_fmu", "fmu_info",
+    "DfidError", "FmuLoadError", "FmuKindError", "VariableError", "DriveError", "StepError",
+    "BuildError", "CompilerNotFoundError", "__version__",
+]

@@ -1,0 +1,8 @@
+"""Rigs: plants that play a drive and return a response (see :mod:`dfid_fmi.rig.base`)."""
+
+from .base import Rig
+from .fmu import FmuRig, read_fmu_description
+from .python import PythonRig
+from .python_plants import PythonPlant
+
+__all__ = ["Rig", "FmuRig", "PythonRig", "PythonPlant", "read_fmu_description"]

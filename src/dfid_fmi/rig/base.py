@@ -1,0 +1,142 @@
+"""The rig interface shared by :class:`FmuRig` and :class:`PythonRig`.
+
+Sample convention
+-----------------
+Row ``k`` of a drive and row ``k`` of its response both belong to the instant
+``t_k = start_time + k * step_size``:
+
+* drive row ``k`` is set at ``t_k`` and held constant (zero-order hold) over ``[t_k, t_k+1)``;
+* response row ``k`` is the output read at ``t_k`` *after* drive row ``k`` has been set, so an
+  output with direct feedthrough (an acceleration) shows drive row ``k`` in the same row, while a
+  strictly proper output (a displacement) depends on drive rows ``0 .. k-1`` only and row 0 is the
+  initial output.
+
+A target row ``k`` is therefore the desired output at ``t_k``; CSV files carry ``time = t_k``.
+The last drive row only influences feedthrough outputs. Every part of dfid-fmi (targets, logs,
+metrics, identification) uses this one convention.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import DriveError
+
+__all__ = ["Rig"]
+
+
+class Rig(ABC):
+    """A plant that plays a drive (time x input) and returns its response (time x output).
+
+    Every :meth:`play` starts from the same initial state and returns the same response for the
+    same drive, bit for bit.
+    """
+
+    #: names of the drive channels, in column order
+    inputs: tuple[str, ...]
+    #: names of the response channels, in column order
+    outputs: tuple[str, ...]
+    #: time step of drive and response [s]
+    step_size: float
+    #: time of row 0 [s]
+    start_time: float = 0.0
+
+    def time(self, n_samples: int) -> np.ndarray:
+        """Instants ``t_k`` [s] of rows ``0 .. n_samples-1``."""
+        return self.start_time + self.step_size * np.arange(int(n_samples), dtype=np.float64)
+
+    def _check_drive(self, drive) -> np.ndarray:
+        arr = np.asarray(drive)
+        if not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+            raise DriveError(f"drive must be a real numeric array, got dtype {arr.dtype}")
+        arr = np.asarray(arr, dtype=np.float64)
+        m = len(self.inputs)
+        if arr.ndim == 1:
+            if m != 1:
+                raise DriveError(f"a 1-D drive fits a rig with one input; this rig has {m} inputs "
+                                 f"{list(self.inputs)}: pass an array of shape (K, {m})")
+            arr = arr[:, None]
+        if arr.ndim != 2:
+            raise DriveError(f"drive must have shape (K, {m}) (time x input), got shape {arr.shape}")
+        if arr.shape[1] != m:
+            raise DriveError(f"drive has {arr.shape[1]} columns but the rig has {m} inputs "
+                             f"{list(self.inputs)}; expected shape (K, {m})")
+        if arr.shape[0] < 1:
+            raise DriveError("drive has no rows")
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            k, j = np.argwhere(bad)[0]
+            raise DriveError(f"drive holds {int(bad.sum())} non-finite value(s); the first is "
+                             f"{arr[k, j]} at row {k} (t = {self.start_time + k * self.step_size:g} s), "
+                             f"channel {self.inputs[j]!r}")
+        return np.ascontiguousarray(arr)
+
+    def play(self, drive) -> np.ndarray:
+        """Play a drive from the initial state and return the response.
+
+        Parameters
+        ----------
+        drive : array_like, shape (K, M) or (K,)
+            Input values, one column per name in :attr:`inputs` (a 1-D array for one input), in
+            the inputs' units; row ``k`` is held over ``[t_k, t_k+1)``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (K, P)
+            Outputs read at ``t_k`` (see the module's sample convention), one column per name in
+            :attr:`outputs`.
+
+        Raises
+        ------
+        DriveError
+            Wrong shape, non-numeric or non-finite values.
+        StepError
+            The plant failed; the exception names the row and time and carries the rows computed.
+        """
+        arr = self._check_drive(drive)
+        return self._play(arr)
+
+    @abstractmethod
+    def _play(self, drive: np.ndarray) -> np.ndarray:
+        """Play a validated (K, M) float64 C-contiguous drive."""
+
+    def close(self) -> None:
+        """Release the plant's resources (idempotent)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(inputs={list(self.inputs)}, outputs={list(self.outputs)}, "
+                f"step_size={self.step_size})")
+
+
+def _select(names: Sequence[str] | str | None, available: Sequence[str], kind: str, where: str,
+            others: dict[str, Sequence[str]] | None = None) -> tuple[str, ...]:
+    """Validate requested channel names against those available; None means all of them."""
+    from ..errors import VariableError
+
+    if names is None:
+        if not available:
+            raise VariableError(f"{where} declares no {kind}s")
+        return tuple(available)
+    if isinstance(names, str):
+        names = [names]
+    names = list(names)
+    if not names:
+        raise VariableError(f"at least one {kind} name is needed; {where} has {kind}s {list(available)}")
+    for n in names:
+        if n not in available:
+            extra = ""
+            if others:
+                extra = "".join(f"; {k}s: {list(v)}" for k, v in others.items())
+            raise VariableError(f"{where} has no {kind} named {n!r}; its {kind}s are {list(available)}{extra}")
+    if len(set(names)) != len(names):
+        raise VariableError(f"duplicate {kind} names in {names}")
+    return tuple(names)

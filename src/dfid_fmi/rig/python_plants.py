@@ -1,0 +1,114 @@
+"""Native-Python (numba) plants with the same variables and arithmetic as the bundled FMUs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numba
+import numpy as np
+
+__all__ = ["PythonPlant", "PLANTS"]
+
+
+@dataclass(frozen=True)
+class PythonPlant:
+    """A plant kernel plus the variable metadata an :class:`~dfid_fmi.PythonRig` needs.
+
+    ``kernel(drive, params, out, h)`` plays every row of ``drive`` (K, n_inputs) into ``out``
+    (K, n_outputs) with the sample convention of :mod:`dfid_fmi.rig.base` and returns
+    ``(status, k)``: 0 and K on success, else a non-zero code and the failing row.
+    """
+
+    name: str
+    inputs: tuple
+    outputs: tuple
+    #: parameter name -> (type, default); the order is the order of the kernel's params array
+    parameters: dict
+    default_step_size: float
+    kernel: Callable
+    units: dict = field(default_factory=dict)
+    #: kernel status code -> explanation
+    failures: dict = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------- suspension
+# Same operations, in the same order, as models/suspension/sources/model.c.
+
+@numba.njit(cache=True, inline="always")
+def _susp_acc(F, y, v, m, b, c1, c2, c3, F_static, linear, Fs0, k0, y_start):
+    if linear:
+        fs = Fs0 + k0 * (y - y_start)
+    else:
+        fs = ((c3 * y + c2) * y + c1) * y
+    return (F_static + F - b * v - fs) / m
+
+
+@numba.njit(cache=True)
+def _suspension_kernel(drive, params, out, h):
+    m, b, c1, c2, c3, F_static, y_start, v_start = (params[0], params[1], params[2], params[3],
+                                                    params[4], params[5], params[6], params[7])
+    n_sub = int(params[8])
+    linear = params[9] != 0.0
+    if not (m > 0.0) or n_sub < 1 or not (h > 0.0):
+        return 2, 0
+    Fs0 = ((c3 * y_start + c2) * y_start + c1) * y_start
+    k0 = (3.0 * c3 * y_start + 2.0 * c2) * y_start + c1
+    y = y_start
+    v = v_start
+    dt = h / n_sub
+    n_rows = drive.shape[0]
+    n_out = out.shape[1]
+    for k in range(n_rows):
+        F = drive[k, 0]
+        out[k, 0] = y
+        if n_out > 1:
+            out[k, 1] = v
+        if n_out > 2:
+            out[k, 2] = _susp_acc(F, y, v, m, b, c1, c2, c3, F_static, linear, Fs0, k0, y_start)
+        if k == n_rows - 1:
+            break
+        yy = y
+        vv = v
+        for _ in range(n_sub):
+            k1y = vv
+            k1v = _susp_acc(F, yy, vv, m, b, c1, c2, c3, F_static, linear, Fs0, k0, y_start)
+            k2y = vv + 0.5 * dt * k1v
+            k2v = _susp_acc(F, yy + 0.5 * dt * k1y, k2y, m, b, c1, c2, c3, F_static, linear, Fs0, k0, y_start)
+            k3y = vv + 0.5 * dt * k2v
+            k3v = _susp_acc(F, yy + 0.5 * dt * k2y, k3y, m, b, c1, c2, c3, F_static, linear, Fs0, k0, y_start)
+            k4y = vv + dt * k3v
+            k4v = _susp_acc(F, yy + dt * k3y, k4y, m, b, c1, c2, c3, F_static, linear, Fs0, k0, y_start)
+            yy = yy + dt / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+            vv = vv + dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        if not (np.isfinite(yy) and np.isfinite(vv)):
+            return 1, k
+        y = yy
+        v = vv
+    return 0, n_rows
+
+
+SUSPENSION = PythonPlant(
+    name="suspension",
+    inputs=("F",),
+    outputs=("y", "v", "a"),
+    parameters={
+        "m": ("Real", 200.0),
+        "b": ("Real", 3000.0),
+        "c1": ("Real", 9.5e4),
+        "c2": ("Real", 1.2e6),
+        "c3": ("Real", 1.2e7),
+        "F_static": ("Real", -3250.0),
+        "y_start": ("Real", -0.05),
+        "v_start": ("Real", 0.0),
+        "nSubSteps": ("Integer", 2),
+        "linear": ("Boolean", False),
+    },
+    default_step_size=0.001,
+    kernel=_suspension_kernel,
+    units={"F": "N", "y": "m", "v": "m/s", "a": "m/s2"},
+    failures={1: "the state became non-finite (the drive is too large for the plant)",
+              2: "invalid parameters (m must be > 0, nSubSteps >= 1, step_size > 0)"},
+)
+
+PLANTS = {"suspension": SUSPENSION}

@@ -1,0 +1,254 @@
+"""FmuRig: playback, sample convention, agreement with the stand-in and python-control, errors."""
+
+import shutil
+import zipfile
+
+import control
+import numpy as np
+import pytest
+
+from dfid_fmi import DriveError, FmuKindError, FmuLoadError, FmuRig, PythonRig, StepError, VariableError
+
+Y_B = -0.05
+K_J = 6.5e4  # dFs/dy at y_B
+M, B = 200.0, 3000.0
+
+
+@pytest.fixture(scope="module")
+def rig2(fmu2_path):
+    with FmuRig(fmu2_path, inputs=["F"], outputs=["y", "v", "a"]) as rig:
+        yield rig
+
+
+@pytest.fixture(scope="module")
+def rig3(fmu3_path):
+    with FmuRig(fmu3_path, inputs=["F"], outputs=["y", "v", "a"]) as rig:
+        yield rig
+
+
+def test_defaults_come_from_the_fmu(fmu2_path):
+    with FmuRig(fmu2_path) as rig:
+        assert rig.inputs == ("F",)
+        assert rig.outputs == ("y", "v", "a")
+        assert rig.step_size == pytest.approx(0.001)
+        assert rig.fmi_version == "2.0"
+        np.testing.assert_array_equal(rig.time(3), [0.0, 0.001, 0.002])
+
+
+def test_zero_drive_keeps_operating_point(rig2, rig3):
+    for rig in (rig2, rig3):
+        resp = rig.play(np.zeros(5000))
+        assert np.max(np.abs(resp[:, 0] - Y_B)) < 1e-12
+        assert np.max(np.abs(resp[:, 1])) < 1e-12
+
+
+def test_repeated_play_is_bit_identical(rig2, rig3, random_drive):
+    for rig in (rig2, rig3):
+        first = rig.play(random_drive)
+        rig.play(np.full(300, 2000.0))  # something different in between
+        second = rig.play(random_drive)
+        np.testing.assert_array_equal(first, second)
+
+
+def test_fast_and_fmpy_playback_and_versions_agree(fmu2_path, fmu3_path, rig2, random_drive):
+    ref = rig2.play(random_drive)
+    for path in (fmu2_path, fmu3_path):
+        with FmuRig(path, outputs=["y", "v", "a"], playback="fmpy") as slow:
+            np.testing.assert_array_equal(slow.play(random_drive), ref)
+    with FmuRig(fmu3_path, outputs=["y", "v", "a"]) as fast3:
+        np.testing.assert_array_equal(fast3.play(random_drive), ref)
+
+
+def test_matches_python_rig(rig2, random_drive):
+    resp = rig2.play(random_drive)
+    stand_in = PythonRig("suspension", outputs=["y", "v", "a"]).play(random_drive)
+    assert np.max(np.abs(resp[:, 0] - stand_in[:, 0])) <= 1e-9
+    scale = np.abs(resp).max(axis=0)
+    assert np.all(np.abs(resp - stand_in).max(axis=0) <= 1e-9 * scale)
+
+
+def test_sample_convention(rig2):
+    """Row k: displacement at t_k depends on drive rows < k; acceleration shows row k (feedthrough)."""
+    drive = np.zeros(50)
+    drive[10] = 1000.0
+    resp = rig2.play(drive)
+    y, a = resp[:, 0], resp[:, 2]
+    assert np.all(y[:11] == Y_B)           # the pulse at row 10 cannot move y before t_11
+    assert y[11] > Y_B                      # ...and moves it at t_11
+    assert np.all(a[:10] == 0.0)
+    assert a[10] == pytest.approx(1000.0 / M)  # F/m at the instant the pulse is applied
+
+
+def test_linear_variant_matches_python_control(fmu2_path, random_drive):
+    h = 0.001
+    with FmuRig(fmu2_path, outputs=["y"], start_values={"linear": True}) as rig:
+        y = rig.play(random_drive)[:, 0]
+    sys_c = control.ss([[0.0, 1.0], [-K_J / M, -B / M]], [[0.0], [1.0 / M]], [[1.0, 0.0]], [[0.0]])
+    sys_d = control.c2d(sys_c, h, method="zoh")
+    t = np.arange(len(random_drive)) * h
+    ref = control.forced_response(sys_d, T=t, U=random_drive).outputs + Y_B
+    err = np.max(np.abs(y - ref))
+    assert np.std(y) > 1e-3                 # the drive really moves the plant (mm)
+    assert err < 1e-9, err                  # RK4 with 2 sub-steps vs exact ZOH discretization
+
+
+def test_nonlinear_differs_from_linear(fmu2_path, random_drive):
+    with FmuRig(fmu2_path, outputs=["y"]) as nl, FmuRig(fmu2_path, outputs=["y"],
+                                                        start_values={"linear": "true"}) as lin:
+        d = 4.0 * random_drive
+        assert np.max(np.abs(nl.play(d) - lin.play(d))) > 1e-3
+
+
+def test_start_values_change_the_plant(fmu2_path):
+    drive = np.full(3000, 500.0)
+    with FmuRig(fmu2_path, outputs=["y"]) as a, FmuRig(fmu2_path, outputs=["y"],
+                                                       start_values={"m": 400.0, "nSubSteps": 4}) as b:
+        assert not np.allclose(a.play(drive), b.play(drive))
+
+
+# ------------------------------------------------------------------------------ bad input
+
+def test_unknown_variables_list_what_exists(fmu2_path):
+    with pytest.raises(VariableError, match=r"no input named 'Force'.*\['F'\]"):
+        FmuRig(fmu2_path, inputs=["Force"])
+    with pytest.raises(VariableError, match=r"no output named 'z'.*'y', 'v', 'a'"):
+        FmuRig(fmu2_path, outputs=["z"])
+    with pytest.raises(VariableError, match="no variable named 'mass'.*'m'"):
+        FmuRig(fmu2_path, start_values={"mass": 1.0})
+    with pytest.raises(VariableError, match="nSubSteps"):
+        FmuRig(fmu2_path, start_values={"nSubSteps": 2.5})
+    with pytest.raises(VariableError, match="output"):
+        FmuRig(fmu2_path, start_values={"y": 0.0})
+
+
+def test_bad_drives(rig2):
+    with pytest.raises(DriveError, match=r"row 3 .*'F'"):
+        rig2.play([0.0, 1.0, 2.0, np.nan, 4.0])
+    with pytest.raises(DriveError, match="non-finite"):
+        rig2.play(np.array([0.0, np.inf]))
+    with pytest.raises(DriveError, match=r"2 columns but the rig has 1 input"):
+        rig2.play(np.zeros((10, 2)))
+    with pytest.raises(DriveError, match="shape"):
+        rig2.play(np.zeros((10, 1, 1)))
+    with pytest.raises(DriveError, match="no rows"):
+        rig2.play(np.zeros((0, 1)))
+    with pytest.raises(DriveError, match="numeric"):
+        rig2.play(["a", "b"])
+    assert rig2.play(np.zeros(3)).shape == (3, 3)  # still usable
+
+
+def test_missing_and_corrupt_files(tmp_path, fmu2_path):
+    with pytest.raises(FmuLoadError, match="not found.*missing.fmu"):
+        FmuRig(tmp_path / "missing.fmu")
+    junk = tmp_path / "junk.fmu"
+    junk.write_bytes(b"\x00garbage" * 100)
+    with pytest.raises(FmuLoadError, match="not a valid zip"):
+        FmuRig(junk)
+    truncated = tmp_path / "truncated.fmu"
+    truncated.write_bytes(fmu2_path.read_bytes()[:2000])
+    with pytest.raises(FmuLoadError, match="truncated.fmu"):
+        FmuRig(truncated)
+    no_md = tmp_path / "nomd.fmu"
+    with zipfile.ZipFile(no_md, "w") as zf:
+        zf.writestr("readme.txt", "hello")
+    with pytest.raises(FmuLoadError, match="no modelDescription.xml"):
+        FmuRig(no_md)
+
+
+def _rewrite(src, dst, edit_md=None, extra=None, drop_binaries=False):
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if drop_binaries and item.filename.startswith("binaries/"):
+                continue
+            if item.filename == "modelDescription.xml" and edit_md:
+                data = edit_md(data.decode()).encode()
+            zout.writestr(item, data)
+        for name, data in (extra or {}).items():
+            zout.writestr(name, data)
+
+
+def test_zip_entries_escaping_the_folder_are_refused(tmp_path, fmu2_path):
+    evil = tmp_path / "evil.fmu"
+    _rewrite(fmu2_path, evil, extra={"../../escaped.txt": "boom"})
+    with pytest.raises(FmuLoadError, match="outside the extraction folder"):
+        FmuRig(evil)
+    evil_abs = tmp_path / "evil_abs.fmu"
+    _rewrite(fmu2_path, evil_abs, extra={"/tmp/dfid_abs_escape.txt": "boom"})
+    with pytest.raises(FmuLoadError, match="outside the extraction folder"):
+        FmuRig(evil_abs)
+    assert not (tmp_path.parent / "escaped.txt").exists()
+
+
+def test_model_exchange_only_fmu_is_refused(tmp_path, fmu2_path):
+    me = tmp_path / "me_only.fmu"
+
+    def to_me(md):
+        start = md.index("<CoSimulation")
+        end = md.index("/>", start) + 2
+        return md[:start] + '<ModelExchange modelIdentifier="Suspension"/>' + md[end:]
+
+    _rewrite(fmu2_path, me, edit_md=to_me)
+    with pytest.raises(FmuKindError, match="model exchange-only FMU.*co-simulation"):
+        FmuRig(me)
+
+
+def test_missing_platform_binary(tmp_path, fmu2_path):
+    nobin = tmp_path / "nobin.fmu"
+    _rewrite(fmu2_path, nobin, drop_binaries=True)
+    with pytest.raises(FmuLoadError, match="no binary for this platform"):
+        FmuRig(nobin)
+
+
+def test_extracted_folder_works(tmp_path, fmu2_path, rig2):
+    folder = tmp_path / "extracted"
+    with zipfile.ZipFile(fmu2_path) as zf:
+        zf.extractall(folder)
+    with FmuRig(folder, outputs=["y", "v", "a"]) as rig:
+        np.testing.assert_array_equal(rig.play(np.ones(100)), rig2.play(np.ones(100)))
+
+
+@pytest.mark.parametrize("playback", ["fast", "fmpy"])
+@pytest.mark.parametrize("which", ["fmu2_path", "fmu3_path"])
+def test_failed_step_names_row_and_time_and_keeps_rows(which, playback, request, random_drive):
+    path = request.getfixturevalue(which)
+    drive = np.zeros(100)
+    drive[40:] = 1e12 * np.sign(np.sin(np.arange(60) * 0.3) + 0.1)
+    with pytest.raises(StepError) as ref:  # the stand-in fails at the same row
+        PythonRig(outputs=["y"]).play(drive)
+    with FmuRig(path, outputs=["y"], playback=playback) as rig:
+        good = rig.play(random_drive[:500])
+        with pytest.raises(StepError, match="stepping.*status error.*non-finite") as info:
+            rig.play(drive)
+        err = info.value
+        assert 40 <= err.step < 100 and err.step == ref.value.step
+        assert f"row {err.step} (t = {err.time:g} s)" in str(err)
+        assert err.time == pytest.approx(0.001 * err.step) and err.status == "error"
+        assert err.partial_response.shape == (err.step + 1, 1)
+        assert np.all(np.isfinite(err.partial_response))
+        np.testing.assert_array_equal(err.partial_response, ref.value.partial_response)
+        np.testing.assert_array_equal(rig.play(random_drive[:500]), good)  # the rig recovers
+
+
+def test_closed_rig(fmu2_path):
+    rig = FmuRig(fmu2_path)
+    rig.close()
+    rig.close()
+    with pytest.raises(FmuLoadError, match="closed"):
+        rig.play(np.zeros(3))
+
+
+def test_extraction_folder_is_removed(fmu2_path):
+    rig = FmuRig(fmu2_path)
+    folder = rig._tmpdir
+    assert folder is not None
+    rig.close()
+    import os
+    assert not os.path.exists(folder)
+
+
+def test_copy_of_fmu_is_independent(tmp_path, fmu2_path, random_drive):
+    copy = tmp_path / "copy.fmu"
+    shutil.copy(fmu2_path, copy)
+    with FmuRig(fmu2_path, outputs=["y"]) as a, FmuRig(copy, outputs=["y"]) as b:
+        np.testing.assert_array_equal(a.play(random_drive), b.play(random_drive))
