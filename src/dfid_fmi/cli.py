@@ -43,6 +43,83 @@ def _cmd_fmu_validate(args) -> int:
     return 0 if not problems else 1
 
 
+def _parse_start(items) -> dict:
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ValueError(f"--start takes NAME=VALUE, got {item!r}")
+        name, value = item.split("=", 1)
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _parse_band(text: str):
+    try:
+        lo, hi = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise ValueError(f"--band takes LOW:HIGH in Hz, got {text!r}") from None
+    return lo, hi
+
+
+def _resolve_fmu(text: str):
+    """A path, or the name of a bundled model (built when missing)."""
+    from pathlib import Path
+
+    from .fmus import BUNDLED_MODELS, bundled_fmu
+
+    p = Path(text)
+    if not p.exists() and p.suffix == "" and text.lower() in BUNDLED_MODELS:
+        return bundled_fmu(text.lower())
+    return p
+
+
+def _open_rig(args):
+    from .rig import FmuRig
+
+    return FmuRig(_resolve_fmu(args.fmu), inputs=args.input or None, outputs=args.output or None,
+                  start_values=_parse_start(args.start))
+
+
+def _cmd_identify(args) -> int:
+    import warnings
+    from pathlib import Path
+
+    from .identify import identify, model_quality
+    from .io import read_timeseries_csv
+
+    with _open_rig(args) as rig:
+        if args.method != "linearize" and args.rms is None:
+            raise ValueError("--rms is required: the excitation RMS in the input's units "
+                             f"({rig.inputs[0]}; e.g. 2500 for the bundled suspension's force in N)")
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            model = identify(rig, args.method, band_hz=_parse_band(args.band), rms=args.rms,
+                             duration_s=args.duration, seed=args.seed, n_taps=args.taps, epochs=args.epochs,
+                             mu_n=args.mu, nperseg=args.nperseg, progress=True)
+        if args.drive:
+            _, drive, _ = read_timeseries_csv(args.drive, channels=rig.inputs, step_size=rig.step_size)
+            model.quality["drive"] = model_quality(model, rig, drive)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    model.save(out)
+    print(f"model: {model.method}, {model.n_taps} taps, {list(model.inputs)} -> {list(model.outputs)}, "
+          f"step {model.step_size:g} s ({model.info.get('wall_s', 0):.1f} s)")
+    print(f"{'data':16s} {'NEE [dB]':>9s}")
+    labels = {"identification": "identification", "fresh": "fresh excitation", "drive": f"drive {args.drive}"}
+    for key, value in model.quality.items():
+        print(f"{labels.get(key, key):16s} {value:9.2f}")
+    print(f"wrote {out}")
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        fig = model.plot()
+        png = out.with_suffix(".png")
+        fig.savefig(png, dpi=120)
+        print(f"wrote {png}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dfid", description="Drive file identification for FMU test-rig plants.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -67,6 +144,25 @@ def build_parser() -> argparse.ArgumentParser:
     v = fsub.add_parser("validate", help="validate an FMU with fmpy")
     v.add_argument("path", help="the .fmu file")
     v.set_defaults(func=_cmd_fmu_validate)
+
+    idp = sub.add_parser("identify", help="identify a linear FIR model of an FMU rig")
+    idp.add_argument("--fmu", required=True, help="FMU path, or a bundled model name (suspension)")
+    idp.add_argument("--input", action="append", help="input variable (default: the FMU's inputs)")
+    idp.add_argument("--output", action="append", help="output variable, repeatable (default: all outputs)")
+    idp.add_argument("--start", action="append", metavar="NAME=VALUE", help="parameter start value, repeatable")
+    idp.add_argument("--method", default="lms", choices=["lms", "ls", "h1", "h2", "hv", "linearize"])
+    idp.add_argument("--rms", type=float, help="excitation RMS in the input's units (required but for linearize)")
+    idp.add_argument("--band", default="0:40", help="excitation band LOW:HIGH in Hz (default 0:40)")
+    idp.add_argument("--duration", type=float, default=60.0, help="excitation length in s (default 60)")
+    idp.add_argument("--seed", type=int, default=0, help="excitation seed (default 0; fresh data uses seed+1)")
+    idp.add_argument("--taps", type=int, default=1000, help="FIR length (default 1000)")
+    idp.add_argument("--epochs", type=int, default=100, help="LMS epochs (default 100)")
+    idp.add_argument("--mu", type=float, default=0.5, help="LMS initial normalized step (default 0.5)")
+    idp.add_argument("--nperseg", type=int, default=8192, help="Welch segment for h1/h2/hv (default 8192)")
+    idp.add_argument("--drive", help="CSV drive (time + input column) to rate the model on as well")
+    idp.add_argument("--out", required=True, help="model file to write (.npz)")
+    idp.add_argument("--plot", action="store_true", help="also write a PNG of the model next to --out")
+    idp.set_defaults(func=_cmd_identify)
     return parser
 
 

@@ -1,0 +1,173 @@
+"""FIR identification from (drive, response) records: normalized LMS and least squares.
+
+Both fit ``y[k] = Σ_{q<Q} g[q] · u[k−q]`` for one input ``u`` and each output column, with
+``u[k] = 0`` before the record (the rig starts at rest). ``y`` is the response *deviation* from
+the operating point.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numba
+import numpy as np
+from scipy import linalg, signal
+
+from ..metrics import nee_db
+
+__all__ = ["lms_fir", "ls_fir"]
+
+
+def _check(u, y, n_taps):
+    u = np.asarray(u, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    if u.ndim == 2:
+        if u.shape[1] != 1:
+            raise ValueError(f"FIR identification here takes one input; got {u.shape[1]} input channels")
+        u = u[:, 0]
+    if y.ndim == 1:
+        y = y[:, None]
+    if u.ndim != 1 or y.ndim != 2 or y.shape[0] != u.shape[0]:
+        raise ValueError(f"drive ({u.shape}) and response ({y.shape}) must have the same number of rows")
+    n_taps = int(n_taps)
+    if n_taps < 1:
+        raise ValueError(f"n_taps must be >= 1, got {n_taps}")
+    if n_taps > u.shape[0]:
+        raise ValueError(f"n_taps = {n_taps} is larger than the data ({u.shape[0]} samples): "
+                         "use fewer taps or a longer excitation")
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
+        raise ValueError("drive and response must be finite")
+    if not np.any(u):
+        raise ValueError("the drive is all zeros: nothing to identify from")
+    return u, y, n_taps
+
+
+@numba.njit(cache=True)
+def _nlms_epoch(u, y, w, mu_n, eps):
+    """One pass of normalized LMS over the record; returns the a-priori error energy."""
+    n = u.shape[0]
+    q_len = w.shape[0]
+    norm = 0.0
+    err_energy = 0.0
+    for k in range(n):
+        norm += u[k] * u[k]
+        if k >= q_len:
+            norm -= u[k - q_len] * u[k - q_len]
+            if norm < 0.0:
+                norm = 0.0
+        top = min(q_len, k + 1)
+        yhat = 0.0
+        for q in range(top):
+            yhat += w[q] * u[k - q]
+        e = y[k] - yhat
+        err_energy += e * e
+        g = mu_n * e / (norm + eps)
+        for q in range(top):
+            w[q] += g * u[k - q]
+    return err_energy
+
+
+def lms_fir(u, y, n_taps: int = 1000, epochs: int = 100, mu_n: float = 0.5, decay_epochs: float | None = 5.0,
+            regularization: float = 0.1, progress: bool = False):
+    """Normalized LMS FIR identification (Widrow & Stearns), several passes over the record.
+
+    Parameters
+    ----------
+    u : array_like, shape (K,) or (K, 1)
+        Drive (input units).
+    y : array_like, shape (K,) or (K, P)
+        Response deviation from the operating point (output units).
+    n_taps : int
+        FIR length Q.
+    epochs : int
+        Passes over the record.
+    mu_n : float
+        Initial normalized step, ``w += mu · e · x / (xᵀx + δ)``; stable for 0 < mu < 2.
+    decay_epochs : float or None
+        Step schedule ``mu = mu_n / (1 + epoch / decay_epochs)`` (None: constant). With a
+        constant step the weights keep tracking the record (the a-priori error looks better
+        than any fixed filter achieves); the decaying step makes them settle.
+    regularization : float
+        δ relative to ``Q · mean(u²)``: keeps the normalized step bounded where the input
+        window is nearly empty (fades, silent tails).
+    progress : bool
+        Print one line per 10 epochs to stderr.
+
+    Returns
+    -------
+    taps : ndarray, shape (Q, P)
+    learning_curve_db : ndarray, shape (epochs, P)
+        NEE [dB] of the a-priori prediction error over each epoch.
+    """
+    u, y, n_taps = _check(u, y, n_taps)
+    if not (0 < mu_n < 2):
+        raise ValueError(f"mu_n must be in (0, 2) for a stable normalized LMS, got {mu_n}")
+    epochs = int(epochs)
+    if epochs < 1:
+        raise ValueError(f"epochs must be >= 1, got {epochs}")
+    if decay_epochs is not None and not decay_epochs > 0:
+        raise ValueError(f"decay_epochs must be > 0 or None, got {decay_epochs}")
+    eps = regularization * float(np.dot(u, u)) / u.shape[0] * n_taps + 1e-300
+    taps = np.zeros((n_taps, y.shape[1]))
+    curve = np.zeros((epochs, y.shape[1]))
+    t0 = time.perf_counter()
+    for p in range(y.shape[1]):
+        yp = np.ascontiguousarray(y[:, p])
+        energy = float(np.dot(yp, yp))
+        w = np.zeros(n_taps)
+        for ep in range(epochs):
+            mu = mu_n if decay_epochs is None else mu_n / (1.0 + ep / decay_epochs)
+            curve[ep, p] = 10 * np.log10(max(_nlms_epoch(u, yp, w, mu, eps) / energy, 1e-300))
+            if progress and ((ep + 1) % 10 == 0 or ep + 1 == epochs):
+                print(f"  LMS output {p + 1}/{y.shape[1]} epoch {ep + 1}/{epochs}: NEE {curve[ep, p]:.1f} dB "
+                      f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr, flush=True)
+        taps[:, p] = w
+    return taps, curve
+
+
+def ls_fir(u, y, n_taps: int = 1000, ridge: float = 1e-4):
+    """Least-squares FIR fit by a Toeplitz (Levinson) solve of the normal equations.
+
+    The normal equations use the record's auto-correlation, which is exact when the drive ends
+    with at least ``n_taps − 1`` zeros (a silent tail) and a close approximation otherwise.
+
+    Parameters
+    ----------
+    u, y, n_taps
+        As :func:`lms_fir`.
+    ridge : float
+        Tikhonov regularization relative to the drive energy. It keeps the solve well posed where
+        the excitation has no energy (above its band): with 1e-10 the taps of a 0–40 Hz fit of
+        the bundled suspension are wrong by 18x their norm outside the band while predicting the
+        in-band data to -64 dB; the default 1e-4 keeps them within ~2 % at -63.6 dB.
+
+    Returns
+    -------
+    taps : ndarray, shape (Q, P)
+    """
+    u, y, n_taps = _check(u, y, n_taps)
+    n = u.shape[0]
+    r_uu = signal.correlate(u, u, mode="full", method="fft")[n - 1:n - 1 + n_taps]
+    col = r_uu.copy()
+    col[0] *= 1.0 + ridge
+    taps = np.zeros((n_taps, y.shape[1]))
+    for p in range(y.shape[1]):
+        r_yu = signal.correlate(y[:, p], u, mode="full", method="fft")[n - 1:n - 1 + n_taps]
+        taps[:, p] = linalg.solve_toeplitz(col, r_yu)
+    return taps
+
+
+def fit_nee_db(taps, u, y) -> float:
+    """NEE [dB] of the FIR prediction against ``y`` (deviations) over the record."""
+    from .model import fir_filter
+
+    taps = np.asarray(taps)
+    if taps.ndim == 1:
+        taps = taps[:, None]
+    if taps.ndim == 2:
+        taps = taps[:, :, None]
+    y = np.asarray(y, dtype=np.float64)
+    y = y[:, None] if y.ndim == 1 else y
+    pred = fir_filter(taps, np.asarray(u, dtype=np.float64).reshape(len(y), -1))
+    return nee_db(y - pred, y)

@@ -1,0 +1,147 @@
+"""FRF estimates (H1, H2, Hv) with coherence, and their FIR by inverse FFT."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy import signal
+
+__all__ = ["estimate_frf", "frf_to_fir", "low_coherence_bands", "CoherenceWarning"]
+
+
+class CoherenceWarning(UserWarning):
+    """The ordinary coherence is below the usable threshold somewhere in the excited band."""
+
+
+def estimate_frf(u, y, fs: float, *, estimator: str = "h1", nperseg: int = 8192, noverlap: int | None = None,
+                 window="hann", detrend=False):
+    """Welch-averaged FRF estimate of one input to each output, and the ordinary coherence.
+
+    Parameters
+    ----------
+    u : array_like, shape (K,) or (K, 1)
+        Drive.
+    y : array_like, shape (K,) or (K, P)
+        Response (deviation from the operating point).
+    fs : float
+        Sample rate [Hz].
+    estimator : {"h1", "h2", "hv"}
+        ``H1 = S_uy / S_uu`` (noise on the output), ``H2 = S_yy / S_yu`` (noise on the input),
+        ``Hv = sqrt(H1·H2)`` in magnitude with the phase of H1.
+    nperseg, noverlap, window, detrend
+        Passed to ``scipy.signal.csd`` / ``welch`` (noverlap defaults to nperseg // 2).
+
+    Returns
+    -------
+    f : ndarray, shape (F,)
+        Frequencies [Hz].
+    h : ndarray, shape (F, P), complex
+    coherence : ndarray, shape (F, P)
+    """
+    u = np.asarray(u, dtype=np.float64).reshape(-1)
+    y = np.asarray(y, dtype=np.float64)
+    y = y[:, None] if y.ndim == 1 else y
+    if y.shape[0] != u.shape[0]:
+        raise ValueError(f"drive has {u.shape[0]} rows but response has {y.shape[0]}")
+    nperseg = int(nperseg)
+    if nperseg > u.shape[0]:
+        raise ValueError(f"nperseg = {nperseg} is longer than the data ({u.shape[0]} samples)")
+    est = estimator.lower()
+    if est not in ("h1", "h2", "hv"):
+        raise ValueError(f"estimator must be 'h1', 'h2' or 'hv', got {estimator!r}")
+    kw = dict(fs=fs, window=window, nperseg=nperseg, noverlap=noverlap, detrend=detrend)
+    f, s_uu = signal.welch(u, **kw)
+    hs, cohs = [], []
+    for p in range(y.shape[1]):
+        _, s_uy = signal.csd(u, y[:, p], **kw)  # E[conj(U) Y]
+        _, s_yy = signal.welch(y[:, p], **kw)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            h1 = np.where(s_uu > 0, s_uy / s_uu, 0.0)
+            h2 = np.where(np.abs(s_uy) > 0, s_yy / np.conj(s_uy), 0.0)
+            coh = np.where((s_uu > 0) & (s_yy > 0), np.abs(s_uy) ** 2 / (s_uu * s_yy), 0.0)
+        if est == "h1":
+            h = h1
+        elif est == "h2":
+            h = h2
+        else:
+            h = np.sqrt(np.abs(h1) * np.abs(h2)) * np.exp(1j * np.angle(h1))
+        hs.append(h)
+        cohs.append(np.clip(coh.real, 0.0, 1.0))
+    return f, np.stack(hs, axis=1), np.stack(cohs, axis=1)
+
+
+def band_taper(f, band_hz, taper_fraction: float = 0.25) -> np.ndarray:
+    """1 inside the band, half-cosine roll-off to 0 over ``taper_fraction`` of the band edge
+    above it (and below a non-zero low edge), 0 further out."""
+    lo, hi = float(band_hz[0]), float(band_hz[1])
+    f = np.asarray(f, dtype=float)
+    w = np.ones_like(f)
+    width_hi = max(taper_fraction * hi, f[1] - f[0] if f.size > 1 else 0)
+    above = f > hi
+    x = np.clip((f - hi) / width_hi, 0, 1)
+    w[above] = 0.5 + 0.5 * np.cos(np.pi * x[above])
+    if lo > 0:
+        width_lo = max(taper_fraction * lo, 1e-12)
+        below = f < lo
+        x = np.clip((lo - f) / width_lo, 0, 1)
+        w[below] = 0.5 + 0.5 * np.cos(np.pi * x[below])
+    return w
+
+
+def frf_to_fir(f, h, n_taps: int, fs: float, band_hz=None, taper_fraction: float = 0.25) -> np.ndarray:
+    """FIR taps from an FRF on an rfft grid by inverse FFT, tapered outside the band.
+
+    Parameters
+    ----------
+    f : ndarray, shape (F,)
+        rfft frequency grid [Hz] (as returned by :func:`estimate_frf`).
+    h : ndarray, shape (F,) or (F, P)
+    n_taps : int
+        Taps kept (at most the grid's ``2·(F−1)``).
+    fs : float
+        Sample rate [Hz].
+    band_hz : (float, float), optional
+        Excited band; the FRF is rolled off outside it (see :func:`band_taper`).
+    """
+    h = np.asarray(h)
+    h = h[:, None] if h.ndim == 1 else h
+    n_fft = 2 * (h.shape[0] - 1)
+    if n_taps > n_fft:
+        raise ValueError(f"n_taps = {n_taps} exceeds the FRF's impulse-response length {n_fft} "
+                         "(raise nperseg)")
+    hh = h * band_taper(f, band_hz, taper_fraction)[:, None] if band_hz is not None else h.copy()
+    hh[-1] = hh[-1].real  # the Nyquist bin of a real signal is real
+    return np.fft.irfft(hh, n=n_fft, axis=0)[:n_taps]
+
+
+def low_coherence_bands(f, coherence, band_hz, threshold: float = 0.75):
+    """Contiguous frequency ranges inside ``band_hz`` where coherence < threshold: [(f0, f1), ...]."""
+    f = np.asarray(f)
+    c = np.asarray(coherence)
+    c = c if c.ndim == 1 else c.min(axis=tuple(range(1, c.ndim)))
+    inside = (f >= band_hz[0]) & (f <= band_hz[1]) & (f > 0)
+    low = inside & (c < threshold)
+    bands = []
+    i = 0
+    n = len(f)
+    while i < n:
+        if low[i]:
+            j = i
+            while j + 1 < n and low[j + 1]:
+                j += 1
+            bands.append((float(f[i]), float(f[j])))
+            i = j + 1
+        else:
+            i += 1
+    return bands
+
+
+def warn_low_coherence(f, coherence, band_hz, threshold: float = 0.75, what: str = "") -> list:
+    bands = low_coherence_bands(f, coherence, band_hz, threshold)
+    if bands:
+        text = ", ".join(f"{a:.2f}–{b:.2f} Hz" for a, b in bands[:6]) + (" ..." if len(bands) > 6 else "")
+        warnings.warn(f"coherence{(' of ' + what) if what else ''} is below {threshold} inside the excited "
+                      f"band {band_hz[0]:g}–{band_hz[1]:g} Hz at {text}: the linear model is unreliable there",
+                      CoherenceWarning, stacklevel=3)
+    return bands

@@ -1,0 +1,143 @@
+"""One call from a rig to a LinearModel: excite, measure, fit, rate."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from ..errors import DfidError, StepError
+from ..metrics import nee_db
+from .excitation import band_limited_noise
+from .fir import ls_fir, lms_fir
+from .frf import estimate_frf, frf_to_fir, warn_low_coherence
+from .linearize import numeric_linearization
+from .model import LinearModel
+
+__all__ = ["identify", "model_quality", "ExcitationError", "METHODS"]
+
+METHODS = ("lms", "ls", "h1", "h2", "hv", "linearize")
+
+
+class ExcitationError(DfidError):
+    """The identification excitation made the rig fail (usually: too large)."""
+
+
+def model_quality(model: LinearModel, rig, drive) -> float:
+    """NEE [dB] of the model's prediction against the rig's response to ``drive``.
+
+    Both are taken as deviations from the rig's zero-drive response, so the operating point does
+    not flatter the figure.
+    """
+    drive = np.asarray(drive, dtype=np.float64)
+    drive = drive[:, None] if drive.ndim == 1 else drive
+    measured = rig.play(drive) - rig.play(np.zeros_like(drive))
+    return nee_db(measured - model.predict(drive, deviation=True), measured)
+
+
+def _play_excitation(rig, u, rms):
+    try:
+        return rig.play(u) - rig.play(np.zeros_like(u))
+    except StepError as exc:
+        raise ExcitationError(
+            f"the identification excitation (rms {rms:g} per input {list(rig.inputs)}) made the rig fail "
+            f"at row {exc.step} (t = {exc.time:g} s): {exc}. Lower the rms.") from exc
+
+
+def identify(rig, method: str = "lms", *, excitation=None, band_hz=(0.0, 40.0), rms: float | None = None,
+             duration_s: float = 60.0, seed: int = 0, n_taps: int = 1000, epochs: int = 100,
+             mu_n: float = 0.5, nperseg: int = 8192, tail_s: float | None = None,
+             coherence_threshold: float = 0.75, validate: bool = True, progress: bool = False) -> LinearModel:
+    """Identify a linear FIR model of a single-input rig.
+
+    Parameters
+    ----------
+    rig : Rig
+        Any rig (one input; one or more outputs).
+    method : {"lms", "ls", "h1", "h2", "hv", "linearize"}
+        Normalized-LMS FIR, least-squares FIR, an FRF estimate turned into an FIR, or the numeric
+        small-signal pulse response.
+    excitation : array_like, shape (K,) or (K, 1), optional
+        Drive to identify from. Default: band-limited noise of ``duration_s``, ``band_hz``, ``rms``
+        and ``seed`` with a silent tail of ``n_taps`` samples.
+    rms : float
+        Excitation RMS (input units); required unless ``excitation`` is given.
+    n_taps, epochs, mu_n
+        FIR length and LMS settings (:func:`~dfid_fmi.identify.lms_fir`).
+    nperseg : int
+        Welch segment length for the FRF methods.
+    coherence_threshold : float
+        FRF methods warn (:class:`CoherenceWarning`) where the coherence inside the band is lower.
+    validate : bool
+        Also rate the model on a fresh excitation (same settings, ``seed + 1``).
+    progress : bool
+        Print progress to stderr.
+
+    Returns
+    -------
+    LinearModel
+        With ``quality["identification"]`` (and ``quality["fresh"]``) NEE in dB.
+    """
+    method = method.lower()
+    if method not in METHODS:
+        raise ValueError(f"unknown identification method {method!r}; choose one of {list(METHODS)}")
+    if len(rig.inputs) != 1:
+        raise ValueError(f"identify() handles single-input rigs; this one has inputs {list(rig.inputs)}")
+    h = rig.step_size
+    t0 = time.perf_counter()
+    info = {"method": method, "n_taps": int(n_taps), "step_size": h}
+
+    if method == "linearize":
+        amp = None if rms is None else 1e-3 * rms
+        model = numeric_linearization(rig, n_taps=n_taps, amplitude=amp)
+        model.info.update(info)
+    else:
+        def make(seed_):
+            if rms is None:
+                raise ValueError("pass rms (excitation RMS in input units) or an excitation array")
+            return band_limited_noise(duration_s, h, band_hz, rms, seed=seed_,
+                                      tail_s=(n_taps * h if tail_s is None else tail_s))
+
+        if excitation is None:
+            u = make(seed)
+            info.update(excitation="band_limited_noise", band_hz=[float(b) for b in band_hz], rms=float(rms),
+                        duration_s=float(duration_s), seed=int(seed))
+        else:
+            u = np.asarray(excitation, dtype=np.float64)
+            u = u[:, None] if u.ndim == 1 else u
+            info.update(excitation="given", rms=float(np.sqrt(np.mean(u ** 2))))
+        if n_taps > u.shape[0]:
+            raise ValueError(f"n_taps = {n_taps} is larger than the data ({u.shape[0]} samples)")
+        if progress:
+            print(f"identify: playing {u.shape[0]} samples of excitation (rms {info['rms']:g})",
+                  file=sys.stderr, flush=True)
+        y = _play_excitation(rig, u, info["rms"])
+        curve = None
+        coh = None
+        f = frf = None
+        if method == "lms":
+            taps, curve = lms_fir(u, y, n_taps=n_taps, epochs=epochs, mu_n=mu_n, progress=progress)
+            info.update(epochs=int(epochs), mu_n=float(mu_n))
+            curve = curve[:, 0] if curve.shape[1] == 1 else curve
+        elif method == "ls":
+            taps = ls_fir(u, y, n_taps=n_taps)
+        else:
+            fs = 1.0 / h
+            f, hf, c = estimate_frf(u, y, fs, estimator=method, nperseg=nperseg)
+            band = info.get("band_hz", (0.0, fs / 2))
+            warn_low_coherence(f, c, band, coherence_threshold, what=f"{rig.outputs} / {rig.inputs[0]}")
+            taps = frf_to_fir(f, hf, n_taps, fs, band_hz=band)
+            frf, coh = hf[:, :, None], c[:, :, None]
+            info.update(nperseg=int(nperseg), window="hann", noverlap=int(nperseg) // 2)
+        rest = rig.play(np.zeros((1, 1)))[0]
+        model = LinearModel(taps=taps[:, :, None], step_size=h, inputs=rig.inputs, outputs=rig.outputs,
+                            method=method, operating_point=rest, frequencies_hz=f, frf=frf, coherence=coh,
+                            learning_curve_db=curve, info=info)
+        model.quality["identification"] = nee_db(y - model.predict(u, deviation=True), y)
+        if validate and excitation is None:
+            u2 = make(seed + 1)
+            y2 = _play_excitation(rig, u2, info["rms"])
+            model.quality["fresh"] = nee_db(y2 - model.predict(u2, deviation=True), y2)
+    model.info["wall_s"] = round(time.perf_counter() - t0, 3)
+    return model

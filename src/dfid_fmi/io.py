@@ -1,0 +1,109 @@
+"""Reading and writing time histories (CSV with a ``time`` column first)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .errors import DfidError
+
+__all__ = ["TimeSeriesError", "read_timeseries_csv", "write_timeseries_csv"]
+
+
+class TimeSeriesError(DfidError, ValueError):
+    """A time-history file is missing, empty, malformed, or does not fit the rig."""
+
+
+def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None = None,
+                        step_size: float | None = None, rtol: float = 1e-6):
+    """Read a CSV time history: a ``time`` column [s] first, one column per channel.
+
+    Parameters
+    ----------
+    path : path
+    channels : sequence of str, optional
+        Columns to return, in this order (default: every column after ``time``).
+    step_size : float, optional
+        Required time step [s]; a file with another step is an error naming both.
+    rtol : float
+        Tolerance on the uniformity of the time step (relative to the step).
+
+    Returns
+    -------
+    time : ndarray, shape (K,)
+    data : ndarray, shape (K, C)
+    names : tuple of str
+
+    Raises
+    ------
+    TimeSeriesError
+        Missing/empty file, no ``time`` column, missing channel (the message lists the columns),
+        non-numeric, NaN/inf, non-uniform or mismatched time step.
+    """
+    import pandas as pd
+
+    path = Path(path)
+    if not path.is_file():
+        raise TimeSeriesError(f"time-history file not found: {path}")
+    try:
+        df = pd.read_csv(path)
+    except pd.errors.EmptyDataError:
+        raise TimeSeriesError(f"{path} is empty") from None
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise TimeSeriesError(f"{path} is not a readable CSV file: {exc}") from None
+    cols = [str(c).strip() for c in df.columns]
+    df.columns = cols
+    if not cols or cols[0].lower() != "time":
+        raise TimeSeriesError(f"{path}: the first column must be 'time' (seconds); found columns {cols}")
+    if len(df) < 2:
+        raise TimeSeriesError(f"{path} has {len(df)} data row(s); a time history needs at least 2")
+    names = tuple(cols[1:]) if channels is None else tuple(channels)
+    missing = [n for n in names if n not in cols[1:]]
+    if missing:
+        raise TimeSeriesError(f"{path} has no column(s) {missing}; its columns are {cols[1:]}")
+    if not names:
+        raise TimeSeriesError(f"{path} has no data column after 'time'")
+    try:
+        t = pd.to_numeric(df[cols[0]], errors="raise").to_numpy(dtype=np.float64)
+        data = np.column_stack([pd.to_numeric(df[n], errors="raise").to_numpy(dtype=np.float64) for n in names])
+    except (ValueError, TypeError) as exc:
+        raise TimeSeriesError(f"{path} holds non-numeric values: {exc}") from None
+    for j, name in enumerate(("time",) + names):
+        col = t if j == 0 else data[:, j - 1]
+        bad = ~np.isfinite(col)
+        if bad.any():
+            row = int(np.argmax(bad))
+            raise TimeSeriesError(f"{path}: column {name!r} has {int(bad.sum())} NaN/inf value(s), the first at "
+                                  f"data row {row} (time {t[row] if j else 'n/a'})")
+    dt = np.diff(t)
+    h = float(np.median(dt))
+    if not h > 0:
+        raise TimeSeriesError(f"{path}: time must increase")
+    off = np.abs(dt - h) > rtol * h + 1e-12
+    if off.any():
+        row = int(np.argmax(off))
+        raise TimeSeriesError(f"{path}: the time step is not uniform: {dt[row]:g} s between rows {row} and "
+                              f"{row + 1} (t = {t[row]:g} s), median step {h:g} s")
+    if step_size is not None and abs(h - step_size) > rtol * step_size:
+        raise TimeSeriesError(f"{path} has a time step of {h:g} s but the rig's step is {step_size:g} s")
+    return t, data, names
+
+
+def write_timeseries_csv(path: str | os.PathLike, time, data, names: Sequence[str]) -> Path:
+    """Write a CSV time history (``time`` first), atomically (temp file + rename)."""
+    import pandas as pd
+
+    path = Path(path)
+    data = np.asarray(data, dtype=np.float64)
+    data = data[:, None] if data.ndim == 1 else data
+    if data.shape[1] != len(names):
+        raise ValueError(f"{len(names)} names for {data.shape[1]} columns")
+    df = pd.DataFrame(data, columns=list(names))
+    df.insert(0, "time", np.asarray(time, dtype=np.float64))
+    tmp = path.with_name(path.name + ".tmp")
+    df.to_csv(tmp, index=False, float_format="%.17g")
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,176 @@
+"""FIR recovery, H1 against python-control, linearization, model objects."""
+
+import warnings
+
+import control
+import numpy as np
+import pytest
+
+from dfid_fmi import FmuRig, PythonRig
+from dfid_fmi.identify import (CoherenceWarning, ExcitationError, LinearModel, band_limited_noise, estimate_frf,
+                               identify, linearize_suspension, lms_fir, ls_fir, numeric_linearization,
+                               suspension_state_space)
+
+H = 0.001
+Q = 1000
+
+
+@pytest.fixture(scope="module")
+def linear_rig(fmu2_path):
+    with FmuRig(fmu2_path, inputs=["F"], outputs=["y"], start_values={"linear": True}) as rig:
+        yield rig
+
+
+@pytest.fixture(scope="module")
+def true_taps():
+    return linearize_suspension(step_size=H, n_taps=Q).siso_taps
+
+
+@pytest.fixture(scope="module")
+def wideband(linear_rig):
+    u = band_limited_noise(20, H, (0, 400), rms=2500.0, seed=11, tail_s=Q * H)
+    y = linear_rig.play(u) - linear_rig.play(np.zeros_like(u))
+    return u, y
+
+
+def _rel(a, b):
+    return np.linalg.norm(a - b) / np.linalg.norm(b)
+
+
+def test_ls_fir_recovers_known_fir(wideband, true_taps):
+    u, y = wideband
+    taps = ls_fir(u, y, n_taps=Q)[:, 0]
+    # the ridge (1e-4) and the truncated tail of the 1000-tap FIR bound the accuracy
+    assert _rel(taps, true_taps) < 3e-3
+
+
+def test_ls_fir_stays_sane_outside_a_narrow_band(linear_rig, true_taps):
+    u = band_limited_noise(20, H, (0, 40), rms=2500.0, seed=11, tail_s=Q * H)
+    y = linear_rig.play(u) - linear_rig.play(np.zeros_like(u))
+    assert _rel(ls_fir(u, y, n_taps=Q)[:, 0], true_taps) < 5e-2
+    assert _rel(ls_fir(u, y, n_taps=Q, ridge=1e-10)[:, 0], true_taps) > 1.0  # why the ridge is there
+
+
+def test_lms_fir_recovers_known_fir(wideband, true_taps):
+    u, y = wideband
+    taps, curve = lms_fir(u, y, n_taps=Q, epochs=15)
+    assert curve.shape == (15, 1)
+    assert _rel(taps[:, 0], true_taps) < 2e-2
+    assert curve[-1, 0] < curve[0, 0] - 10  # it learned
+
+
+def test_h1_matches_python_control_in_band(linear_rig):
+    u = band_limited_noise(60, H, (0, 40), rms=2500.0, seed=2)
+    y = linear_rig.play(u) - linear_rig.play(np.zeros_like(u))
+    f, h, coh = estimate_frf(u, y, 1 / H, nperseg=8192)
+    sysd = control.c2d(suspension_state_space(), H, method="zoh")
+    band = (f >= 0.5) & (f <= 35.0)
+    ref = np.asarray(control.frequency_response(sysd, 2 * np.pi * f[band]).complex).reshape(-1)
+    mag_err = np.abs(np.abs(h[band, 0]) / np.abs(ref) - 1)
+    phase_err = np.degrees(np.abs(np.angle(h[band, 0] / ref)))
+    # within 3 % in magnitude: the Hann window's bias at 0.12 Hz resolution peaks (2 %) near
+    # the 2.5 Hz resonance
+    assert mag_err.max() < 0.03, mag_err.max()
+    assert phase_err.max() < 2.5, phase_err.max()   # and 2.5 degrees in phase (same bias)
+    assert coh[band, 0].min() > 0.99
+
+
+def test_linearized_fir_matches_measured_pulse_response(linear_rig, true_taps):
+    measured = numeric_linearization(linear_rig, n_taps=Q, amplitude=10.0)
+    assert measured.operating_point[0] == pytest.approx(-0.05)
+    assert measured.siso_taps[0] == 0.0  # displacement has no feedthrough (sample convention)
+    assert _rel(measured.siso_taps, true_taps) < 1e-8
+
+
+def test_numeric_linearization_cancels_even_nonlinearity(fmu2_path, true_taps):
+    with FmuRig(fmu2_path, outputs=["y"]) as nonlinear:
+        model = numeric_linearization(nonlinear, n_taps=Q, amplitude=50.0)
+    assert _rel(model.siso_taps, true_taps) < 1e-4
+
+
+def test_identify_lms_on_fmu_and_quality(linear_rig):
+    model = identify(linear_rig, "lms", rms=2500.0, duration_s=20, n_taps=Q, epochs=10, seed=4)
+    assert model.method == "lms" and model.learning_curve_db.shape == (10,)
+    assert model.quality["identification"] < -45 and model.quality["fresh"] < -45
+    assert model.info["rms"] == 2500.0 and model.info["band_hz"] == [0.0, 40.0]
+
+
+def test_nonlinear_plant_floor(fmu2_path):
+    """On the cubic plant the linear model's NEE has a floor set by the nonlinearity."""
+    with FmuRig(fmu2_path, outputs=["y"]) as rig:
+        ls = identify(rig, "ls", rms=2500.0, duration_s=20, n_taps=Q, seed=4)
+        small = identify(rig, "ls", rms=250.0, duration_s=20, n_taps=Q, seed=4)
+    assert -25 < ls.quality["fresh"] < -8
+    assert small.quality["fresh"] < ls.quality["fresh"] - 15  # smaller excursions: more linear
+
+
+def test_coherence_warning_names_the_band(linear_rig):
+    u = band_limited_noise(20, H, (0, 40), rms=2500.0, seed=5)
+    with pytest.warns(CoherenceWarning, match=r"below 0\.75 inside the excited band 0–500 Hz at 4\d\.\d\d–"):
+        identify(linear_rig, "h1", excitation=u, n_taps=Q, nperseg=4096)
+
+
+def test_no_warning_when_coherent(linear_rig):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CoherenceWarning)
+        model = identify(linear_rig, "h1", rms=2500.0, duration_s=30, n_taps=Q, validate=False)
+    assert model.coherence.shape == model.frf.shape
+
+
+def test_too_large_excitation_names_the_rms():
+    rig = PythonRig(outputs=["y"])
+    with pytest.raises(ExcitationError, match=r"rms 1e\+13"):
+        identify(rig, "ls", rms=1e13, duration_s=2, n_taps=100)
+
+
+def test_more_taps_than_data(linear_rig):
+    with pytest.raises(ValueError, match="larger than the data"):
+        identify(linear_rig, "ls", excitation=np.ones(500), n_taps=1000)
+    with pytest.raises(ValueError, match="larger than the data"):
+        ls_fir(np.ones(50), np.ones(50), n_taps=60)
+    with pytest.raises(ValueError, match="rms"):
+        identify(linear_rig, "lms")
+    with pytest.raises(ValueError, match="unknown identification method"):
+        identify(linear_rig, "magic", rms=1.0)
+
+
+@pytest.mark.parametrize("method", ["lms", "h1"])
+def test_save_load_round_trip(tmp_path, linear_rig, method):
+    model = identify(linear_rig, method, rms=2500.0, duration_s=10, n_taps=500, epochs=3, nperseg=2048)
+    path = model.save(tmp_path / "model.npz")
+    back = LinearModel.load(path)
+    for attr in ("taps", "operating_point", "frequencies_hz", "frf", "coherence", "learning_curve_db"):
+        a, b = getattr(model, attr), getattr(back, attr)
+        if a is None:
+            assert b is None
+        else:
+            np.testing.assert_array_equal(a, b)
+    assert (back.step_size, back.inputs, back.outputs, back.method) == \
+           (model.step_size, model.inputs, model.outputs, model.method)
+    assert back.quality == model.quality and back.info == model.info
+
+
+def test_load_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nope.npz"):
+        LinearModel.load(tmp_path / "nope.npz")
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, x=np.zeros(3))
+    with pytest.raises(ValueError, match="not a dfid-fmi model"):
+        LinearModel.load(bad)
+
+
+def test_model_views(true_taps):
+    model = LinearModel(taps=true_taps, step_size=H, inputs=("F",), outputs=("y",), method="x")
+    frd = model.to_frd()
+    f0 = 2.0
+    i = int(np.argmin(np.abs(model.frequencies_hz - f0)))
+    resp = np.asarray(frd(2 * np.pi * model.frequencies_hz[i] * 1j)).reshape(-1)[0] \
+        if False else frd.eval(2 * np.pi * model.frequencies_hz[i])
+    np.testing.assert_allclose(complex(np.asarray(resp).reshape(-1)[0]), model.frf[i, 0, 0], rtol=1e-9)
+    df = model.to_pandas()
+    assert list(df.columns) == ["y/F"] and df.index.name == "time" and len(df) == Q
+    assert "y/F magnitude" in model.to_pandas("frf").columns
+    import matplotlib
+    matplotlib.use("Agg")
+    fig = model.plot()
+    assert len(fig.axes) == 3
