@@ -8,12 +8,14 @@ iteration -> report.
 from .errors import (BuildError, CompilerNotFoundError, DfidError, DriveError, FmuKindError,
                      FmuLoadError, StepError, VariableError)
 from .fmus import build_fmu, bundled_fmu, fmu_info
+from .iterate import DfidResult, InverseFIR, InverseFRF, PTFxLMS, run_dfid
 from .rig import FmuRig, PythonRig, Rig
 
 __version__ = "0.1.0"
 
 __all__ = [
     "FmuRig", "PythonRig", "Rig", "bundled_fmu", "build_fmu", "fmu_info",
+    "run_dfid", "DfidResult", "PTFxLMS", "InverseFIR", "InverseFRF",
     "DfidError", "FmuLoadError", "FmuKindError", "VariableError", "DriveError", "StepError",
     "BuildError", "CompilerNotFoundError", "__version__",
 ]

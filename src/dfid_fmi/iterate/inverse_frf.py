@@ -1,0 +1,77 @@
+"""Conventional DFID with a regularized inverse FRF (the Remote Parameter Control family).
+
+``u += β · IFFT( (ĤᴴĤ + εI)⁻¹ Ĥᴴ · E )`` per frequency, with ``ε = ε_rel · max_f σ_max(Ĥ)²``,
+the correction zeroed outside a band (half-cosine edges), and β per input channel. For one
+channel this is ``Ĥ* / (|Ĥ|² + ε) · E``. The record is zero-padded (K + 2Q, rounded up to a fast
+FFT length) so that the inverse's non-causal part does not wrap around the record.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import fft as sfft
+
+from ..identify.frf import band_taper
+from .base import UpdateLaw
+
+__all__ = ["InverseFRF"]
+
+
+class InverseFRF(UpdateLaw):
+    """Regularized inverse-FRF drive update.
+
+    Parameters
+    ----------
+    step : float or sequence of float
+        β, one value or one per input channel (default 1.0).
+    epsilon : float
+        Regularization ε relative to ``max |Ĥ|²`` (default 1e-3).
+    band_hz : (float, float), optional
+        Correct only inside this band (default: all frequencies).
+    taper_fraction : float
+        Edge roll-off of the band, as a fraction of the edge frequency.
+    """
+
+    name = "inverse-frf"
+
+    def __init__(self, step=1.0, epsilon: float = 1e-3, band_hz=None, taper_fraction: float = 0.25):
+        super().__init__()
+        beta = np.atleast_1d(np.asarray(step, dtype=np.float64))
+        if np.any(~np.isfinite(beta)) or np.any(beta <= 0):
+            raise ValueError(f"step (beta) must be positive, got {step}")
+        if not epsilon > 0:
+            raise ValueError(f"epsilon must be > 0, got {epsilon}")
+        self.beta = beta
+        self.step = float(beta.mean())
+        self.epsilon = float(epsilon)
+        self.band_hz = band_hz
+        self.taper_fraction = taper_fraction
+
+    def _setup(self, model, target):
+        k = target.shape[0]
+        q, p_n, m_n = model.taps.shape
+        if self.beta.size not in (1, m_n):
+            raise ValueError(f"step has {self.beta.size} values but the model has {m_n} inputs")
+        self.n_fft = sfft.next_fast_len(k + 2 * q, real=True)
+        h = np.fft.rfft(model.taps, n=self.n_fft, axis=0)                      # (F, P, M)
+        f = np.fft.rfftfreq(self.n_fft, model.step_size)
+        hh = np.conj(np.swapaxes(h, 1, 2))                                      # (F, M, P)
+        gram = hh @ h                                                           # (F, M, M)
+        sig2 = np.max(np.linalg.eigvalsh(gram)[:, -1])
+        eps = self.epsilon * sig2
+        inv = np.linalg.solve(gram + eps * np.eye(m_n)[None], hh)              # (F, M, P)
+        if self.band_hz is not None:
+            inv = inv * band_taper(f, self.band_hz, self.taper_fraction)[:, None, None]
+        self.inverse = inv
+        self.frequencies_hz = f
+
+    def correction(self, drive, error):
+        k = error.shape[0]
+        e_f = np.fft.rfft(error, n=self.n_fft, axis=0)                          # (F, P)
+        du_f = np.einsum("fmp,fp->fm", self.inverse, e_f)
+        du = np.fft.irfft(du_f, n=self.n_fft, axis=0)[:k]
+        return du * (self.beta if self.beta.size > 1 else self.beta[0])
+
+    def describe(self):
+        return {**super().describe(), "beta": self.beta.tolist(), "epsilon": self.epsilon,
+                "band_hz": None if self.band_hz is None else list(self.band_hz)}
