@@ -120,6 +120,76 @@ def _cmd_identify(args) -> int:
     return 0
 
 
+def _target_columns(path):
+    import pandas as pd
+
+    from .io import TimeSeriesError
+
+    try:
+        cols = [str(c).strip() for c in pd.read_csv(path, nrows=0).columns]
+    except FileNotFoundError:
+        raise TimeSeriesError(f"target file not found: {path}") from None
+    except pd.errors.EmptyDataError:
+        raise TimeSeriesError(f"{path} is empty") from None
+    return cols[1:]
+
+
+def _cmd_run(args) -> int:
+    import json
+    import time
+    from pathlib import Path
+
+    from .identify import LinearModel
+    from .identify.auto import model_for_target
+    from .iterate import DfidAborted, make_law, parse_slice, run_dfid
+    from .rig import FmuRig
+    from .targets import load_target_csv
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    fmu = _resolve_fmu(args.fmu)
+    outputs = args.output or _target_columns(args.target)
+    slices = [parse_slice(s) for s in args.slice or []]
+    t_start = time.perf_counter()
+    with FmuRig(fmu, inputs=args.input or None, outputs=outputs, start_values=_parse_start(args.start)) as rig:
+        t, target = load_target_csv(args.target, rig.outputs, rig.step_size, resample=args.resample)
+        if args.model:
+            model = LinearModel.load(args.model)
+        else:
+            model = model_for_target(rig, target, method=args.identify_method, progress=True)
+            model.save(out / "model.npz")
+        kwargs = {}
+        if args.method == "inverse-frf":
+            band = (model.info.get("auto") or {}).get("band_hz") or model.info.get("band_hz")
+            if band:
+                kwargs["band_hz"] = tuple(band)
+        law = make_law(args.method, args.step, **kwargs)
+        try:
+            result = run_dfid(rig, target, law, model=model, threshold_db=args.threshold_db,
+                              max_iter=args.max_iter, slices=slices, log_path=out / "log.csv", progress=True)
+            status = "converged" if result.converged else "not converged"
+        except DfidAborted as exc:
+            result = exc.result
+            status = f"aborted: {exc}"
+    result.save(out)
+    summary = {"status": status, "method": args.method, "law": result.law, "fmu": str(fmu),
+               "inputs": list(result.inputs), "outputs": list(result.outputs),
+               "iterations_played": int(len(result.log) - 1),
+               "iterations_to_threshold": result.iterations_to_threshold, "threshold_db": args.threshold_db,
+               "best_iteration": result.best_iteration, "final_nee_db": result.final_nee_db,
+               "final_nee_dyn_db": float(result.log["nee_dyn_db"].iloc[result.best_iteration]),
+               "model": {"method": model.method, "n_taps": model.n_taps, "quality": model.quality},
+               "wall_s": round(time.perf_counter() - t_start, 2)}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    reached = (f"-40 dB reached at iteration {result.iterations_to_threshold}"
+               if result.iterations_to_threshold is not None else f"threshold {args.threshold_db:g} dB not reached")
+    print(f"{args.method}: {status}; {reached}; {len(result.log) - 1} iteration(s) played; best NEE "
+          f"{summary['final_nee_db']:.2f} dB (target mean removed: {summary['final_nee_dyn_db']:.2f} dB) at "
+          f"iteration {result.best_iteration}")
+    print(f"wrote {out / 'log.csv'}, {out / 'drive.csv'}, {out / 'response.csv'}, {out / 'summary.json'}")
+    return 0 if not status.startswith("aborted") else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dfid", description="Drive file identification for FMU test-rig plants.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -163,6 +233,24 @@ def build_parser() -> argparse.ArgumentParser:
     idp.add_argument("--out", required=True, help="model file to write (.npz)")
     idp.add_argument("--plot", action="store_true", help="also write a PNG of the model next to --out")
     idp.set_defaults(func=_cmd_identify)
+
+    rp = sub.add_parser("run", help="iterate a drive file on an FMU rig until it replays a target")
+    rp.add_argument("--fmu", required=True, help="FMU path, or a bundled model name (suspension)")
+    rp.add_argument("--input", action="append", help="input variable, repeatable (default: the FMU's inputs)")
+    rp.add_argument("--output", action="append", help="output variable, repeatable (default: the target's columns)")
+    rp.add_argument("--target", required=True, help="target CSV: time [s] + one column per output")
+    rp.add_argument("--method", default="pt-fxlms", choices=["pt-fxlms", "inverse-fir", "inverse-frf"])
+    rp.add_argument("--model", help="LinearModel .npz (default: identify one from the target)")
+    rp.add_argument("--identify-method", default="ls", choices=["ls", "lms", "h1"],
+                    help="identification method when no --model is given (default ls)")
+    rp.add_argument("--step", type=float, help="mu_n for pt-fxlms, beta for the inverse methods (default 1)")
+    rp.add_argument("--threshold-db", type=float, default=-40.0, help="stop at this NEE (default -40)")
+    rp.add_argument("--max-iter", type=int, default=50, help="most iterations after the initial one (default 50)")
+    rp.add_argument("--slice", action="append", metavar="T0:T1", help="adapt only in this interval [s], repeatable")
+    rp.add_argument("--start", action="append", metavar="NAME=VALUE", help="parameter start value, repeatable")
+    rp.add_argument("--resample", action="store_true", help="interpolate a target at another step onto the rig's")
+    rp.add_argument("--out", required=True, help="output folder")
+    rp.set_defaults(func=_cmd_run)
     return parser
 
 

@@ -1,0 +1,104 @@
+"""Identification settings derived from the rig and the target (no plant-specific numbers)."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from ..errors import StepError
+from .identify import ExcitationError, identify
+from .linearize import numeric_linearization
+
+__all__ = ["target_band_hz", "model_for_target"]
+
+
+def target_band_hz(target, step_size: float, energy_share: float = 0.999, margin: float = 2.0):
+    """Band (0, f) holding ``energy_share`` of the target's dynamic energy, widened by ``margin``.
+
+    Capped at 0.4·fs; at least 10 frequency bins wide.
+    """
+    d = np.asarray(target, dtype=np.float64)
+    d = d[:, None] if d.ndim == 1 else d
+    d = d - d.mean(axis=0)
+    spec = np.sum(np.abs(np.fft.rfft(d, axis=0)) ** 2, axis=1)
+    f = np.fft.rfftfreq(d.shape[0], step_size)
+    total = spec.sum()
+    if total == 0:
+        raise ValueError("the target has no dynamic content (it is constant)")
+    cum = np.cumsum(spec) / total
+    f_e = float(f[min(int(np.searchsorted(cum, energy_share)), f.size - 1)])
+    hi = min(max(margin * f_e, 10 * f[1]), 0.4 / step_size)
+    return 0.0, float(hi)
+
+
+def _memory_taps(pulse: np.ndarray, floor: float = 1e-4, lo: int = 64, hi: int = 8192) -> int:
+    """Length after which the pulse response stays below ``floor`` of its peak (× 1.25)."""
+    env = np.max(np.abs(pulse.reshape(pulse.shape[0], -1)), axis=1)
+    peak = env.max()
+    if peak == 0:
+        raise ValueError("the rig does not respond to its inputs (zero pulse response)")
+    above = np.nonzero(env > floor * peak)[0]
+    return int(np.clip(int(1.25 * (above[-1] + 1)), lo, hi))
+
+
+def model_for_target(rig, target, *, method: str = "ls", duration_s: float = 60.0, seed: int = 0,
+                     n_taps: int | None = None, progress: bool = True, max_retries: int = 6):
+    """Identify a linear model whose excitation is chosen from the target.
+
+    * band: :func:`target_band_hz` of the target;
+    * FIR length: from a numeric pulse response, where it has decayed to 1e-4 of its peak;
+    * level: the RMS that makes the (linearized) rig's response RMS equal the target's dynamic
+      RMS, lowered by halves if the rig fails.
+
+    Returns
+    -------
+    LinearModel
+        ``info["auto"]`` records the derived band, level and taps.
+    """
+    target = np.asarray(target, dtype=np.float64)
+    target = target[:, None] if target.ndim == 1 else target
+    h = rig.step_size
+    band = target_band_hz(target, h)
+    # a first small-signal look at the plant, at growing pulse heights until it answers
+    probe_len = min(max(4096, target.shape[0] // 4), 65536)
+    amp, pulse = 1.0, None
+    for _ in range(12):
+        try:
+            pulse = numeric_linearization(rig, n_taps=probe_len, amplitude=amp)
+        except StepError:
+            amp *= 1e-3
+            continue
+        if np.max(np.abs(pulse.taps)) * amp > 1e-9 * max(np.max(np.abs(pulse.operating_point)), 1e-300):
+            break
+        amp *= 1e3
+    if pulse is None:
+        raise ExcitationError("the rig fails even for small pulses: cannot derive an excitation")
+    q = n_taps or min(_memory_taps(pulse.taps), max(64, target.shape[0] // 4))
+    from .excitation import band_limited_noise
+
+    unit = band_limited_noise(min(duration_s, 20.0), h, band, 1.0, seed=seed + 12345)
+    resp_unit = pulse.predict(unit, deviation=True)
+    dev = target - rig.play(np.zeros((target.shape[0], len(rig.inputs))))
+    want = float(np.sqrt(np.mean(dev ** 2)))
+    got = float(np.sqrt(np.mean(resp_unit ** 2)))
+    if got == 0:
+        raise ExcitationError("the linearized rig does not respond in the target's band")
+    rms = want / got
+    if progress:
+        print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps, excitation rms "
+              f"{rms:.4g} {rig.inputs[0]} for a response rms of {want:.4g}", file=sys.stderr, flush=True)
+    last = None
+    for attempt in range(max_retries):
+        try:
+            model = identify(rig, method, band_hz=band, rms=rms, duration_s=duration_s, seed=seed,
+                             n_taps=q, progress=progress)
+            model.info["auto"] = {"band_hz": list(band), "rms": rms, "n_taps": q,
+                                  "target_response_rms": want, "retries": attempt}
+            return model
+        except ExcitationError as exc:
+            last = exc
+            rms *= 0.5
+            if progress:
+                print(f"identify: the rig failed, retrying at rms {rms:.4g}", file=sys.stderr, flush=True)
+    raise last
