@@ -15,6 +15,7 @@ import pandas as pd
 import dfid_fmi
 from dfid_fmi.identify import identify
 from dfid_fmi.iterate import InverseFIR, InverseFRF, PTFxLMS, run_dfid
+from dfid_fmi.report import markdown_table
 from dfid_fmi.targets import filtered_noise_target
 
 
@@ -45,15 +46,7 @@ def main():
                              "rollbacks": int(res.log.event.fillna("").str.contains("rollback").sum()),
                              "wall [s]": round(time.perf_counter() - t0, 2)})
     print(f"target: {args.rms} m rms around -0.05 m, low-pass {args.cutoff} Hz, 25 s at 1 kHz (seed {args.seed})")
-    print(pd.DataFrame(rows).to_markdown(index=False) if _has_tabulate() else pd.DataFrame(rows).to_string(index=False))
-
-
-def _has_tabulate():
-    try:
-        import tabulate  # noqa: F401
-        return True
-    except ImportError:
-        return False
+    print(markdown_table(pd.DataFrame(rows)))
 
 
 if __name__ == "__main__":

@@ -116,3 +116,12 @@ def test_diverging_step_rolls_back_and_keeps_log(target_csv, tmp_path, capsys):
     best = log["nee_db"].idxmin()
     assert len(drive) == 8000 and np.isfinite(drive).all()
     assert json.loads((out / "summary.json").read_text())["best_iteration"] == int(log.loc[best, "iteration"])
+
+
+def test_target_command(tmp_path, capsys):
+    out = tmp_path / "t.csv"
+    assert main(["target", "--preset", "broadband", "--duration", "5", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "8-16 Hz" in text and "% of dynamic energy" in text
+    df = pd.read_csv(out)
+    assert list(df.columns) == ["time", "y"] and len(df) == 5000

@@ -190,6 +190,30 @@ def _cmd_run(args) -> int:
     return 0 if not status.startswith("aborted") else 1
 
 
+def _cmd_paper(args) -> int:
+    from .paper import run_paper
+
+    run_paper(args.out, quick=args.quick, progress=True)
+    from pathlib import Path
+
+    print((Path(args.out) / "results.md").read_text())
+    print(f"report: {Path(args.out) / 'report.md'}")
+    return 0
+
+
+def _cmd_target(args) -> int:
+    import numpy as np
+
+    from .io import write_timeseries_csv
+    from .targets import band_energy_shares, preset_target
+
+    d = preset_target(args.preset, args.duration, args.step, seed=args.seed)
+    path = write_timeseries_csv(args.out, np.arange(d.shape[0]) * args.step, d, [args.name])
+    print(f"{args.preset} target, {args.duration:g} s at {1 / args.step:g} Hz, seed {args.seed}: {path}")
+    print((100 * band_energy_shares(d, args.step)).round(2).to_string(header=False) + "   (% of dynamic energy)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dfid", description="Drive file identification for FMU test-rig plants.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -251,6 +275,20 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--resample", action="store_true", help="interpolate a target at another step onto the rig's")
     rp.add_argument("--out", required=True, help="output folder")
     rp.set_defaults(func=_cmd_run)
+
+    pp = sub.add_parser("paper", help="re-measure the paper's case studies and write a report")
+    pp.add_argument("--out", default="results/paper", help="output folder (default results/paper)")
+    pp.add_argument("--quick", action="store_true", help="reduced settings (a smoke test, ~30 s)")
+    pp.set_defaults(func=_cmd_paper)
+
+    tp = sub.add_parser("target", help="write a synthetic suspension-displacement target CSV")
+    tp.add_argument("--preset", default="paper-like", choices=["paper-like", "broadband"])
+    tp.add_argument("--duration", type=float, default=25.0, help="length in s (default 25)")
+    tp.add_argument("--step", type=float, default=0.001, help="time step in s (default 0.001)")
+    tp.add_argument("--seed", type=int, default=0)
+    tp.add_argument("--name", default="y", help="column name (the FMU output, default y)")
+    tp.add_argument("--out", required=True, help="CSV file to write")
+    tp.set_defaults(func=_cmd_target)
     return parser
 
 

@@ -75,22 +75,29 @@ class InverseFIR(UpdateLaw):
         β (default 1.0: a full inverse step).
     n_taps, delay, method, ridge
         Inverse design (:func:`design_inverse_fir`); the paper used 5000 taps and a delay of 1000.
+    inverse : ndarray, optional
+        A ready inverse FIR for this model (skips the design; ``delay`` must match it).
     """
 
     name = "inverse-fir"
 
     def __init__(self, step: float = 1.0, n_taps: int = 5000, delay: int = 1000, method: str = "ls",
-                 ridge: float = 1e-6, **design):
+                 ridge: float = 1e-6, inverse: np.ndarray | None = None, **design):
         super().__init__()
         if not (np.isfinite(step) and step > 0):
             raise ValueError(f"step (beta) must be a positive number, got {step}")
         self.step = float(step)
         self.n_taps, self.delay, self.method, self.ridge = int(n_taps), int(delay), method, float(ridge)
         self.design = design
+        self.given_inverse = None if inverse is None else np.asarray(inverse, dtype=np.float64).reshape(-1)
 
     def _setup(self, model, target):
         if model.taps.shape[1:] != (1, 1):
             raise ValueError("the delayed inverse FIR is single-input single-output; use inverse-frf for MIMO")
+        if self.given_inverse is not None:
+            self.h = self.given_inverse
+            self.n_taps = self.h.size
+            return
         self.h = design_inverse_fir(model.siso_taps, self.n_taps, self.delay, self.method, self.ridge,
                                     **self.design)
 
