@@ -214,6 +214,26 @@ def _cmd_target(args) -> int:
     return 0
 
 
+def _cmd_campaign(args) -> int:
+    from .campaign import run_campaign
+
+    df = run_campaign(args.file, args.out, workers=args.workers, scheduler=args.scheduler,
+                      retry_failed=args.retry_failed, progress=True)
+    from .report import markdown_table
+
+    show = [c for c in ("case", "status", "iterations_to_threshold", "final_nee_db", "wall_s") if c in df]
+    print(markdown_table(df[show]) if len(df) else "no cases")
+    return 0 if len(df) and (df["status"] != "failed").all() else 1
+
+
+def _cmd_report(args) -> int:
+    from .report import write_html_report
+
+    path = write_html_report(args.folder, args.out)
+    print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dfid", description="Drive file identification for FMU test-rig plants.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -289,6 +309,19 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("--name", default="y", help="column name (the FMU output, default y)")
     tp.add_argument("--out", required=True, help="CSV file to write")
     tp.set_defaults(func=_cmd_target)
+
+    cp = sub.add_parser("campaign", help="run (or resume) a DFID campaign from a TOML file")
+    cp.add_argument("file", help="campaign TOML file")
+    cp.add_argument("--out", required=True, help="output folder")
+    cp.add_argument("--workers", type=int, help="local worker processes (default: number of cores)")
+    cp.add_argument("--scheduler", help="Dask distributed scheduler address (needs the [dask] extra)")
+    cp.add_argument("--retry-failed", action="store_true", help="run failed cases again")
+    cp.set_defaults(func=_cmd_campaign)
+
+    rep = sub.add_parser("report", help="write a self-contained HTML report of a campaign or run folder")
+    rep.add_argument("folder", help="campaign output folder or dfid run folder")
+    rep.add_argument("--out", help="HTML file (default FOLDER/report.html)")
+    rep.set_defaults(func=_cmd_report)
     return parser
 
 

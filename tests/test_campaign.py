@@ -1,0 +1,167 @@
+"""Campaign files, local and Dask runners, resume after SIGKILL, failures, reports."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from dfid_fmi.campaign import CampaignError, load_campaign, run_campaign
+from dfid_fmi.report import write_html_report
+
+SMALL = """
+[campaign]
+name = "small"
+max_iter = 8
+
+[plants.nonlinear]
+fmu = "suspension"
+inputs = ["F"]
+outputs = ["y"]
+
+[plants.linear]
+fmu = "suspension"
+outputs = ["y"]
+start = { linear = true }
+
+[targets.t]
+preset = "paper-like"
+duration_s = 3.0
+seed = 1
+
+[identification]
+method = "ls"
+rms = 2500.0
+duration_s = 8.0
+n_taps = 600
+
+[methods.pt]
+law = "pt-fxlms"
+step = 1.0
+
+[methods.frf]
+law = "inverse-frf"
+step = 0.8
+"""
+
+
+def _write(tmp_path, text, name="c.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def _deterministic(df):
+    return df.drop(columns=["wall_s"]).reset_index(drop=True)
+
+
+def test_load_builds_the_grid(tmp_path):
+    c = load_campaign(_write(tmp_path, SMALL))
+    assert [(k.plant, k.target, k.method) for k in c.cases] == [
+        ("nonlinear", "t", "pt"), ("nonlinear", "t", "frf"), ("linear", "t", "pt"), ("linear", "t", "frf")]
+    assert c.settings["max_iter"] == 8 and c.identification["rms"] == 2500.0
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda s: s.replace('law = "inverse-frf"', 'law = "magic"'), r"c\.toml:\d+: methods\.frf\.law: unknown law 'magic'"),
+    (lambda s: s.replace('preset = "paper-like"', 'preset = "gravel"'), r":\d+: targets\.t\.preset: unknown preset"),
+    (lambda s: s.replace('fmu = "suspension"\ninputs', 'fmux = "suspension"\ninputs'), r":\d+: plants\.nonlinear\.fmux: unknown key"),
+    (lambda s: s.replace("max_iter = 8", 'max_iter = "eight"'), r"c\.toml:4: campaign\.max_iter: must be an integer"),
+    (lambda s: s.replace("step = 0.8", "stepp = 0.8"), r":\d+: methods\.frf\.stepp: not an option of inverse-frf"),
+    (lambda s: s + '\n[grid]\nplants = ["quarter"]\n', r":\d+: grid\.plants: unknown plant 'quarter'"),
+    (lambda s: s.replace('rms = 2500.0', 'rms = -1.0'), r":\d+: identification\.rms: must be > 0"),
+    (lambda s: s.replace('[targets.t]\npreset = "paper-like"', '[targets.t]\ncsv = "nope.csv"'), r"targets\.t\.csv: file not found"),
+    (lambda s: s + "\n[[cases]]\nplant = 'nonlinear'\n", r"cases\.0: missing required key 'target'"),
+    (lambda s: s.replace("[campaign]", "[campaign"), r"not valid TOML.*line 2"),
+])
+def test_validation_errors_name_key_and_line(tmp_path, edit, match):
+    with pytest.raises(CampaignError, match=match):
+        load_campaign(_write(tmp_path, edit(SMALL)))
+
+
+def test_local_pool_campaign_and_report(tmp_path):
+    out = tmp_path / "out"
+    df = run_campaign(_write(tmp_path, SMALL), out, workers=2, progress=False)
+    assert len(df) == 4 and set(df["status"]) <= {"converged", "not converged"}
+    lin_frf = df[(df.plant == "linear") & (df.method == "frf")].iloc[0]
+    assert lin_frf["status"] == "converged" and lin_frf["final_nee_db"] <= -40
+    for folder in df["folder"]:
+        for f in ("log.csv", "drive.csv", "response.csv", "model.npz", "summary.json"):
+            assert (out / folder / f).is_file(), (folder, f)
+    assert (out / "results.parquet").is_file()
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet")[["case", "status"]], df[["case", "status"]])
+    # rerun: nothing left to do, same results
+    again = run_campaign(tmp_path / "c.toml", out, workers=2, progress=False)
+    pd.testing.assert_frame_equal(again, df)
+    html = write_html_report(out)
+    text = html.read_text()
+    assert "data:image/png;base64," in text and "Iterations to threshold" in text and "nonlinear--t--pt" in text
+
+
+def test_failed_case_is_recorded_and_others_go_on(tmp_path):
+    bad = SMALL + '\n[plants.broken]\nfmu = "suspension"\noutputs = ["nope"]\n'
+    out = tmp_path / "out"
+    df = run_campaign(_write(tmp_path, bad), out, workers=2, progress=False)
+    broken = df[df.plant == "broken"]
+    assert len(broken) == 2 and (broken.status == "failed").all()
+    assert broken.error.str.contains("no output named 'nope'").all()
+    assert (df[df.plant != "broken"].status != "failed").all()
+
+
+def test_dask_local_cluster_campaign(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        df = run_campaign(_write(tmp_path, SMALL), tmp_path / "dask", scheduler=cluster.scheduler_address,
+                          progress=False)
+    local = run_campaign(tmp_path / "c.toml", tmp_path / "local", workers=2, progress=False)
+    pd.testing.assert_frame_equal(_deterministic(df), _deterministic(local))
+
+
+def test_kill_and_resume_gives_identical_results(tmp_path):
+    path = _write(tmp_path, SMALL)
+    ref = run_campaign(path, tmp_path / "ref", workers=1, progress=False)
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "dfid_fmi.cli", "campaign", str(path), "--out", str(out), "--workers", "1"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    try:
+        while time.time() < deadline:
+            res = out / "results.csv"
+            if res.is_file() and len(pd.read_csv(res)) >= 1:
+                break
+            if proc.poll() is not None:
+                pytest.fail("the campaign ended before it could be killed")
+            time.sleep(0.05)
+        else:
+            pytest.fail("no case finished in time")
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    partial = pd.read_csv(out / "results.csv")
+    assert 1 <= len(partial) < len(ref)
+    resumed = run_campaign(path, out, workers=1, progress=False)
+    pd.testing.assert_frame_equal(_deterministic(resumed), _deterministic(ref))
+    # the finished cases were not redone
+    for _, row in partial.iterrows():
+        assert resumed.set_index("case").loc[row["case"], "wall_s"] == row["wall_s"]
+
+
+def test_isolated_executor_survives_a_crashing_task():
+    from dfid_fmi._executor import IsolatedProcessExecutor, RemoteError, WorkerCrashed
+
+    with IsolatedProcessExecutor(max_workers=2) as ex:
+        crash = ex.submit(_suicide)
+        ok = ex.submit(pow, 2, 10)
+        err = ex.submit(int, "x")
+        with pytest.raises(WorkerCrashed, match="signal 9"):
+            crash.result()
+        assert ok.result() == 1024
+        with pytest.raises(RemoteError, match="invalid literal"):
+            err.result()
+
+
+def _suicide():
+    os.kill(os.getpid(), signal.SIGKILL)
