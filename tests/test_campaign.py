@@ -165,3 +165,13 @@ def test_isolated_executor_survives_a_crashing_task():
 
 def _suicide():
     os.kill(os.getpid(), signal.SIGKILL)
+
+
+def test_isolated_executor_recycles_workers():
+    from dfid_fmi._executor import IsolatedProcessExecutor
+
+    with IsolatedProcessExecutor(max_workers=2, tasks_per_worker=2) as ex:
+        pids = [f.result() for f in [ex.submit(os.getpid) for _ in range(8)]]
+    assert os.getpid() not in pids
+    assert len(set(pids)) >= 4       # no worker ran more than 2 tasks
+    assert max(pids.count(p) for p in set(pids)) <= 2

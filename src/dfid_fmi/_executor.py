@@ -1,8 +1,10 @@
-"""A concurrent.futures executor that runs every task in its own fresh process.
+"""A concurrent.futures executor whose worker processes are isolated and recycled.
 
-A task that crashes its process (a segfaulting or leaking FMU) fails only itself, with
-:class:`WorkerCrashed`; the other tasks and the caller go on. Processes are started with the
-``spawn`` method, so nothing of the parent's state (loaded FMU libraries, threads) is inherited.
+Every worker is a fresh ``spawn``-ed process (nothing of the parent's state, loaded FMU libraries
+or threads, is inherited) that runs at most ``tasks_per_worker`` tasks one after the other and is
+then replaced, so a leaking FMU cannot accumulate. A task that kills its process (a segfaulting
+FMU, the OOM killer) fails only itself, with :class:`WorkerCrashed`; a new worker takes its place
+and the other tasks go on.
 """
 
 from __future__ import annotations
@@ -24,26 +26,53 @@ class RemoteError(RuntimeError):
     """A task raised; the message carries its traceback from the worker process."""
 
 
-def _child(conn, fn, args, kwargs):
-    try:
-        result = fn(*args, **kwargs)
-        conn.send(("ok", result))
-    except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent
-        conn.send(("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"))
-    finally:
-        conn.close()
+def _worker_main(conn):
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return
+        if msg is None:
+            return
+        fn, args, kwargs = msg
+        try:
+            reply = ("ok", fn(*args, **kwargs))
+        except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent
+            reply = ("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
+        try:
+            conn.send(reply)
+        except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
+            conn.send(("error", f"cannot send the result back: {exc}"))
+
+
+class _Worker:
+    def __init__(self, ctx):
+        self.conn, child = ctx.Pipe(duplex=True)
+        self.proc = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        self.proc.start()
+        child.close()
+        self.future = None
+        self.done = 0
 
 
 class IsolatedProcessExecutor(Executor):
-    """Run each submitted call in a new process, at most ``max_workers`` at a time."""
+    """Run submitted calls in isolated worker processes, at most ``max_workers`` at a time.
 
-    def __init__(self, max_workers: int = 1):
-        if max_workers < 1:
-            raise ValueError("max_workers must be >= 1")
+    Parameters
+    ----------
+    max_workers : int
+    tasks_per_worker : int
+        Tasks a worker runs before it is replaced (1: a fresh process for every task).
+    """
+
+    def __init__(self, max_workers: int = 1, tasks_per_worker: int = 4):
+        if max_workers < 1 or tasks_per_worker < 1:
+            raise ValueError("max_workers and tasks_per_worker must be >= 1")
         self.max_workers = int(max_workers)
+        self.tasks_per_worker = int(tasks_per_worker)
         self._ctx = mp.get_context("spawn")
         self._queue: list = []
-        self._running: dict = {}
+        self._workers: list = []
         self._lock = threading.Condition()
         self._shutdown = False
         self._thread = threading.Thread(target=self._manage, name="dfid-executor", daemon=True)
@@ -58,61 +87,73 @@ class IsolatedProcessExecutor(Executor):
             self._lock.notify_all()
         return fut
 
-    def _start_some(self):
-        while self._queue and len(self._running) < self.max_workers:
+    def _assign(self):
+        while self._queue:
+            idle = [w for w in self._workers if w.future is None]
+            if not idle:
+                if len(self._workers) >= self.max_workers:
+                    return
+                idle = [_Worker(self._ctx)]
+                self._workers.append(idle[0])
             fut, fn, args, kwargs = self._queue.pop(0)
             if not fut.set_running_or_notify_cancel():
                 continue
-            parent, child = self._ctx.Pipe(duplex=False)
-            proc = self._ctx.Process(target=_child, args=(child, fn, args, kwargs), daemon=True)
-            proc.start()
-            child.close()
-            self._running[proc.sentinel] = [proc, parent, fut, None]
+            w = idle[0]
+            try:
+                w.conn.send((fn, args, kwargs))
+                w.future = fut
+            except Exception as exc:  # noqa: BLE001 - unpicklable task or dead worker
+                fut.set_exception(RemoteError(f"cannot send the task to a worker: {exc}"))
+
+    def _retire(self, w):
+        try:
+            w.conn.send(None)
+        except (OSError, EOFError):
+            pass
+        w.proc.join(timeout=10)
+        if w.proc.is_alive():
+            w.proc.kill()
+            w.proc.join()
+        w.conn.close()
+        self._workers.remove(w)
 
     def _manage(self):
         while True:
             with self._lock:
-                self._start_some()
-                if self._shutdown and not self._queue and not self._running:
+                self._assign()
+                busy = [w for w in self._workers if w.future is not None]
+                if self._shutdown and not self._queue and not busy:
+                    for w in list(self._workers):
+                        self._retire(w)
                     return
-                if not self._running:
+                if not busy:
                     self._lock.wait(timeout=0.2)
                     continue
-                entries = dict(self._running)
-            conns = {e[1]: key for key, e in entries.items() if e[3] is None}
-            ready = wait(list(entries) + list(conns), timeout=0.2)
-            for obj in ready:  # read results first: a child blocks on a full pipe until read
-                if obj in conns:
-                    entry = entries[conns[obj]]
-                    try:
-                        entry[3] = obj.recv()
-                    except (EOFError, OSError):
-                        entry[3] = ("eof",)
-            for obj in ready:
-                if obj in entries:
-                    self._finish(obj)
-
-    def _finish(self, key):
-        with self._lock:
-            proc, conn, fut, msg = self._running.pop(key)
-        if msg is None:
-            try:
-                if conn.poll():
-                    msg = conn.recv()
-            except (EOFError, OSError):
-                msg = None
-        if msg == ("eof",):
-            msg = None
-        proc.join()
-        conn.close()
-        if msg is None:
-            code = proc.exitcode
-            how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-            fut.set_exception(WorkerCrashed(f"the worker process died ({how}) before returning"))
-        elif msg[0] == "ok":
-            fut.set_result(msg[1])
-        else:
-            fut.set_exception(RemoteError(msg[1]))
+            ready = set(wait([w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout=0.2))
+            with self._lock:
+                for w in busy:
+                    if w.conn in ready:
+                        try:
+                            status, value = w.conn.recv()
+                        except (EOFError, OSError):
+                            continue  # the process died: handled through its sentinel
+                        fut, w.future = w.future, None
+                        w.done += 1
+                        if status == "ok":
+                            fut.set_result(value)
+                        else:
+                            fut.set_exception(RemoteError(value))
+                        if w.done >= self.tasks_per_worker:
+                            self._retire(w)
+                    elif w.proc.sentinel in ready:
+                        w.proc.join()
+                        code = w.proc.exitcode
+                        how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+                        fut, w.future = w.future, None
+                        w.conn.close()
+                        self._workers.remove(w)
+                        if fut is not None:
+                            fut.set_exception(WorkerCrashed(f"the worker process died ({how}) before returning"))
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False):
         with self._lock:
