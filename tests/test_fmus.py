@@ -97,6 +97,7 @@ def test_compile_error_is_reported(tmp_path, monkeypatch):
 
     models = tmp_path / "models"
     shutil.copytree(fmus.models_dir() / "suspension", models / "suspension")
+    shutil.copytree(fmus.models_dir() / "common", models / "common")
     (models / "suspension" / "sources" / "model.c").write_text("this is not C;\n")
     monkeypatch.setenv("DFID_FMI_MODELS", str(models))
     with pytest.raises(dfid_fmi.BuildError, match="compiling Suspension.fmu failed"):

@@ -44,8 +44,8 @@ class _FmuRecipe:
 
 BUNDLED_MODELS: dict[str, dict[int, _FmuRecipe]] = {
     "suspension": {
-        2: _FmuRecipe("suspension", "Suspension", "modelDescription.xml", ("fmi2.c", "model.c"), 2),
-        3: _FmuRecipe("suspension", "Suspension3", "modelDescription3.xml", ("fmi3.c", "model.c"), 3),
+        2: _FmuRecipe("suspension", "Suspension", "modelDescription.xml", ("model.c", "api.c"), 2),
+        3: _FmuRecipe("suspension", "Suspension3", "modelDescription3.xml", ("model.c", "api.c"), 3),
     },
 }
 
@@ -120,6 +120,7 @@ def _source_files(recipe: _FmuRecipe) -> list[Path]:
     base = models_dir() / recipe.folder
     files = [base / recipe.description_xml]
     files += sorted((base / "sources").glob("*"))
+    files += sorted((models_dir() / "common").glob("*"))
     return [f for f in files if f.is_file()]
 
 
@@ -165,9 +166,11 @@ def build_fmu(name: str = "suspension", fmi_version=2, out_dir: str | os.PathLik
         bin_dir = root / "binaries" / platform_dir
         bin_dir.mkdir(parents=True)
         library = bin_dir / (recipe.model_identifier + fmpy.sharedLibraryExtension)
-        sources = [src_dir / "sources" / s for s in recipe.sources]
+        common = models_dir() / "common"
+        wrapper = common / ("fmi2_cs.c" if recipe.fmi_major == 2 else "fmi3_cs.c")
+        sources = [wrapper] + [src_dir / "sources" / s for s in recipe.sources]
         cmd = [cc, "-std=c99", "-O2", "-shared", "-fPIC", "-Wall",
-               f"-I{_fmi_header_dir()}", f"-I{src_dir / 'sources'}",
+               f"-I{_fmi_header_dir()}", f"-I{src_dir / 'sources'}", f"-I{common}",
                f'-DMODEL_GUID="{token}"',
                *map(str, sources), "-o", str(library), "-lm"]
         if verbose:

@@ -1,8 +1,8 @@
 /*
- * FMI 3.0 co-simulation wrapper of the suspension model (model.c), the same model code as the
- * FMI 2.0 wrapper. Every fmi3 function is exported; those the FMU does not support (other
- * variable types, clocks, model exchange, scheduled execution, derivatives) log and return
- * fmi3Error.
+ * Generic FMI 3.0 co-simulation wrapper around a model that implements model_api.h, the
+ * counterpart of fmi2_cs.c. Every fmi3 function is exported; those the FMUs do not support
+ * (other variable types, clocks, model exchange, scheduled execution, derivatives) log and
+ * return fmi3Error.
  */
 #include <stdarg.h>
 #include <stdio.h>
@@ -10,7 +10,7 @@
 #include <string.h>
 
 #include "fmi3Functions.h"
-#include "model.h"
+#include "model_api.h"
 
 #ifndef MODEL_GUID
 #error "MODEL_GUID must be defined by the build (it is read from modelDescription3.xml)"
@@ -19,7 +19,8 @@
 typedef enum { ST_INSTANTIATED, ST_INITIALIZATION, ST_STEPPING, ST_TERMINATED, ST_ERROR } State;
 
 typedef struct {
-    SuspensionModel model;
+    void *model;
+    double startTime;
     State state;
     int loggingOn;
     char *instanceName;
@@ -28,8 +29,9 @@ typedef struct {
 } Instance;
 
 typedef struct {
-    SuspensionModel model;
     State state;
+    size_t size;
+    /* followed by the model's state bytes */
 } SavedState;
 
 #define INST ((Instance *)instance)
@@ -56,8 +58,23 @@ static fmi3Status unsupported(fmi3Instance instance, const char *name) {
     return fail(INST, "%s is not supported by this FMU", name);
 }
 
-static int before_init(const Instance *inst) {
-    return inst->state == ST_INSTANTIATED || inst->state == ST_INITIALIZATION;
+static int initialized(const Instance *inst) {
+    return inst->state == ST_STEPPING || inst->state == ST_TERMINATED || inst->state == ST_ERROR;
+}
+
+static fmi3Status check(Instance *inst, int rc, const char *func, unsigned vr) {
+    switch (rc) {
+    case MODEL_OK: return fmi3OK;
+    case MODEL_UNKNOWN_VR:
+        logmsg(inst, fmi3Error, "%s: unknown value reference %u", func, vr);
+        return fmi3Error;
+    case MODEL_NOT_SETTABLE:
+        logmsg(inst, fmi3Error, "%s: value reference %u cannot be set now", func, vr);
+        return fmi3Error;
+    default:
+        logmsg(inst, fmi3Error, "%s: invalid value for value reference %u", func, vr);
+        return fmi3Error;
+    }
 }
 
 /* ---------------------------------------------------------------- common */
@@ -115,13 +132,17 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     }
     inst = (Instance *)calloc(1, sizeof(Instance));
     if (!inst) return NULL;
+    inst->model = calloc(1, model_state_size());
     inst->instanceName = (char *)malloc(strlen(instanceName) + 1);
-    if (!inst->instanceName) { free(inst); return NULL; }
+    if (!inst->instanceName || !inst->model) {
+        free(inst->model); free(inst->instanceName); free(inst);
+        return NULL;
+    }
     strcpy(inst->instanceName, instanceName);
     inst->env = instanceEnvironment;
     inst->logMessage = logMessage;
     inst->loggingOn = loggingOn;
-    model_set_defaults(&inst->model);
+    model_defaults(inst->model);
     inst->state = ST_INSTANTIATED;
     return inst;
 }
@@ -129,6 +150,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
 void fmi3FreeInstance(fmi3Instance instance) {
     if (!instance) return;
     free(INST->instanceName);
+    free(INST->model);
     free(instance);
 }
 
@@ -137,7 +159,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
     REQUIRE_INSTANCE();
     if (INST->state != ST_INSTANTIATED) return fail(INST, "%s called in the wrong state", "fmi3EnterInitializationMode");
-    INST->model.time = startTime;
+    INST->startTime = startTime;
     INST->state = ST_INITIALIZATION;
     return fmi3OK;
 }
@@ -145,8 +167,11 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     REQUIRE_INSTANCE();
     if (INST->state != ST_INITIALIZATION) return fail(INST, "%s called in the wrong state", "fmi3ExitInitializationMode");
-    if (!(INST->model.m > 0.0)) return fail(INST, "parameter %s must be > 0", "m");
-    model_initialize(&INST->model, INST->model.time);
+    if (model_init(INST->model, INST->startTime) != MODEL_OK) {
+        char buf[512];
+        model_describe(INST->model, buf, sizeof(buf));
+        return fail(INST, "invalid parameters: %s", buf);
+    }
     INST->state = ST_STEPPING;
     return fmi3OK;
 }
@@ -164,47 +189,24 @@ fmi3Status fmi3Terminate(fmi3Instance instance) {
 
 fmi3Status fmi3Reset(fmi3Instance instance) {
     REQUIRE_INSTANCE();
-    model_set_defaults(&INST->model);
+    model_defaults(INST->model);
+    INST->startTime = 0.0;
     INST->state = ST_INSTANTIATED;
     return fmi3OK;
 }
 
 /* ---------------------------------------------------------------- variables */
 
+#define CHECK_N(func) do { if (nValues != nvr) return fail(INST, "%s: nValues must equal nValueReferences", func); } while (0)
+
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           fmi3Float64 value[], size_t nValues) {
     size_t i;
-    SuspensionModel *s;
     REQUIRE_INSTANCE();
-    if (nValues != nvr) return fail(INST, "%s: nValues must equal nValueReferences", "fmi3GetFloat64");
-    s = &INST->model;
+    CHECK_N("fmi3GetFloat64");
     for (i = 0; i < nvr; i++) {
-        switch (vr[i]) {
-        case VR_TIME: value[i] = s->time; break;
-        case VR_F: value[i] = s->F; break;
-        case VR_Y: value[i] = (INST->state == ST_STEPPING) ? s->y : s->y_start; break;
-        case VR_V: value[i] = (INST->state == ST_STEPPING) ? s->v : s->v_start; break;
-        case VR_A:
-            if (INST->state == ST_STEPPING) {
-                value[i] = model_acceleration(s, s->y, s->v);
-            } else {
-                SuspensionModel tmp = *s;
-                model_initialize(&tmp, s->time);
-                value[i] = model_acceleration(&tmp, tmp.y, tmp.v);
-            }
-            break;
-        case VR_M: value[i] = s->m; break;
-        case VR_B: value[i] = s->b; break;
-        case VR_C1: value[i] = s->c1; break;
-        case VR_C2: value[i] = s->c2; break;
-        case VR_C3: value[i] = s->c3; break;
-        case VR_F_STATIC: value[i] = s->F_static; break;
-        case VR_Y_START: value[i] = s->y_start; break;
-        case VR_V_START: value[i] = s->v_start; break;
-        default:
-            logmsg(INST, fmi3Error, "fmi3GetFloat64: unknown value reference %u", vr[i]);
-            return fmi3Error;
-        }
+        fmi3Status st = check(INST, model_get_float(INST->model, initialized(INST), vr[i], &value[i]), "fmi3GetFloat64", vr[i]);
+        if (st != fmi3OK) return st;
     }
     return fmi3OK;
 }
@@ -212,31 +214,11 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           const fmi3Float64 value[], size_t nValues) {
     size_t i;
-    SuspensionModel *s;
     REQUIRE_INSTANCE();
-    if (nValues != nvr) return fail(INST, "%s: nValues must equal nValueReferences", "fmi3SetFloat64");
-    s = &INST->model;
+    CHECK_N("fmi3SetFloat64");
     for (i = 0; i < nvr; i++) {
-        switch (vr[i]) {
-        case VR_F: s->F = value[i]; break;
-        case VR_M: s->m = value[i]; break;
-        case VR_B: s->b = value[i]; break;
-        case VR_C1: s->c1 = value[i]; break;
-        case VR_C2: s->c2 = value[i]; break;
-        case VR_C3: s->c3 = value[i]; break;
-        case VR_F_STATIC: s->F_static = value[i]; break;
-        case VR_Y_START:
-            if (!before_init(INST)) return fail(INST, "%s can only be set before initialization", "y_start");
-            s->y_start = value[i];
-            break;
-        case VR_V_START:
-            if (!before_init(INST)) return fail(INST, "%s can only be set before initialization", "v_start");
-            s->v_start = value[i];
-            break;
-        default:
-            logmsg(INST, fmi3Error, "fmi3SetFloat64: value reference %u cannot be set", vr[i]);
-            return fmi3Error;
-        }
+        fmi3Status st = check(INST, model_set_float(INST->model, initialized(INST), vr[i], value[i]), "fmi3SetFloat64", vr[i]);
+        if (st != fmi3OK) return st;
     }
     return fmi3OK;
 }
@@ -245,10 +227,12 @@ fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], si
                         fmi3Int32 value[], size_t nValues) {
     size_t i;
     REQUIRE_INSTANCE();
-    if (nValues != nvr) return fail(INST, "%s: nValues must equal nValueReferences", "fmi3GetInt32");
+    CHECK_N("fmi3GetInt32");
     for (i = 0; i < nvr; i++) {
-        if (vr[i] != VR_NSUBSTEPS) return fail(INST, "%s: unknown value reference", "fmi3GetInt32");
-        value[i] = INST->model.nSubSteps;
+        int v = 0;
+        fmi3Status st = check(INST, model_get_int(INST->model, vr[i], &v), "fmi3GetInt32", vr[i]);
+        if (st != fmi3OK) return st;
+        value[i] = v;
     }
     return fmi3OK;
 }
@@ -257,12 +241,10 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], si
                         const fmi3Int32 value[], size_t nValues) {
     size_t i;
     REQUIRE_INSTANCE();
-    if (nValues != nvr) return fail(INST, "%s: nValues must equal nValueReferences", "fmi3SetInt32");
+    CHECK_N("fmi3SetInt32");
     for (i = 0; i < nvr; i++) {
-        if (vr[i] != VR_NSUBSTEPS) return fail(INST, "%s: unknown value reference", "fmi3SetInt32");
-        if (!before_init(INST)) return fail(INST, "%s can only be set before initialization", "nSubSteps");
-        if (value[i] < 1) return fail(INST, "parameter %s must be >= 1", "nSubSteps");
-        INST->model.nSubSteps = value[i];
+        fmi3Status st = check(INST, model_set_int(INST->model, initialized(INST), vr[i], value[i]), "fmi3SetInt32", vr[i]);
+        if (st != fmi3OK) return st;
     }
     return fmi3OK;
 }
@@ -271,10 +253,12 @@ fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
                           fmi3Boolean value[], size_t nValues) {
     size_t i;
     REQUIRE_INSTANCE();
-    if (nValues != nvr) return fail(INST, "%s: nValues must equal nValueReferences", "fmi3GetBoolean");
+    CHECK_N("fmi3GetBoolean");
     for (i = 0; i < nvr; i++) {
-        if (vr[i] != VR_LINEAR) return fail(INST, "%s: unknown value reference", "fmi3GetBoolean");
-        value[i] = INST->model.linear ? fmi3True : fmi3False;
+        int v = 0;
+        fmi3Status st = check(INST, model_get_bool(INST->model, vr[i], &v), "fmi3GetBoolean", vr[i]);
+        if (st != fmi3OK) return st;
+        value[i] = v ? fmi3True : fmi3False;
     }
     return fmi3OK;
 }
@@ -283,16 +267,17 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
                           const fmi3Boolean value[], size_t nValues) {
     size_t i;
     REQUIRE_INSTANCE();
-    if (nValues != nvr) return fail(INST, "%s: nValues must equal nValueReferences", "fmi3SetBoolean");
+    CHECK_N("fmi3SetBoolean");
     for (i = 0; i < nvr; i++) {
-        if (vr[i] != VR_LINEAR) return fail(INST, "%s: unknown value reference", "fmi3SetBoolean");
-        if (!before_init(INST)) return fail(INST, "%s can only be set before initialization", "linear");
-        INST->model.linear = value[i] ? 1 : 0;
+        fmi3Status st = check(INST, model_set_bool(INST->model, initialized(INST), vr[i], value[i] ? 1 : 0), "fmi3SetBoolean", vr[i]);
+        if (st != fmi3OK) return st;
     }
     return fmi3OK;
 }
 
 /* ---------------------------------------------------------------- FMU state */
+
+static size_t saved_size(void) { return sizeof(SavedState) + model_state_size(); }
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     SavedState *saved;
@@ -300,11 +285,12 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     if (!FMUState) return fmi3Error;
     saved = (SavedState *)*FMUState;
     if (!saved) {
-        saved = (SavedState *)malloc(sizeof(SavedState));
+        saved = (SavedState *)malloc(saved_size());
         if (!saved) return fail(INST, "%s: out of memory", "fmi3GetFMUState");
     }
-    saved->model = INST->model;
     saved->state = INST->state;
+    saved->size = model_state_size();
+    memcpy(saved + 1, INST->model, model_state_size());
     *FMUState = saved;
     return fmi3OK;
 }
@@ -312,8 +298,8 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     SavedState *saved = (SavedState *)FMUState;
     REQUIRE_INSTANCE();
-    if (!saved) return fail(INST, "%s: null state", "fmi3SetFMUState");
-    INST->model = saved->model;
+    if (!saved || saved->size != model_state_size()) return fail(INST, "%s: not a state of this FMU", "fmi3SetFMUState");
+    memcpy(INST->model, saved + 1, model_state_size());
     INST->state = saved->state;
     return fmi3OK;
 }
@@ -330,14 +316,14 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
     (void)FMUState;
     REQUIRE_INSTANCE();
-    *size = sizeof(SavedState);
+    *size = saved_size();
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size) {
     REQUIRE_INSTANCE();
-    if (!FMUState || size != sizeof(SavedState)) return fail(INST, "%s: bad state or size", "fmi3SerializeFMUState");
-    memcpy(serializedState, FMUState, sizeof(SavedState));
+    if (!FMUState || size != saved_size()) return fail(INST, "%s: bad state or size", "fmi3SerializeFMUState");
+    memcpy(serializedState, FMUState, saved_size());
     return fmi3OK;
 }
 
@@ -345,10 +331,14 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
                                    fmi3FMUState *FMUState) {
     SavedState *saved;
     REQUIRE_INSTANCE();
-    if (size != sizeof(SavedState)) return fail(INST, "%s: bad size", "fmi3DeserializeFMUState");
-    saved = (SavedState *)malloc(sizeof(SavedState));
+    if (size != saved_size()) return fail(INST, "%s: bad size", "fmi3DeserializeFMUState");
+    saved = (SavedState *)malloc(saved_size());
     if (!saved) return fail(INST, "%s: out of memory", "fmi3DeserializeFMUState");
-    memcpy(saved, serializedState, sizeof(SavedState));
+    memcpy(saved, serializedState, saved_size());
+    if (saved->size != model_state_size()) {
+        free(saved);
+        return fail(INST, "%s: not a state of this FMU", "fmi3DeserializeFMUState");
+    }
     *FMUState = saved;
     return fmi3OK;
 }
@@ -365,16 +355,17 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
     if (terminateSimulation) *terminateSimulation = fmi3False;
     if (earlyReturn) *earlyReturn = fmi3False;
-    INST->model.time = currentCommunicationPoint;
-    rc = model_do_step(&INST->model, communicationStepSize);
-    if (lastSuccessfulTime) *lastSuccessfulTime = rc == 0 ? INST->model.time : currentCommunicationPoint;
-    if (rc == 2) {
+    rc = model_step(INST->model, currentCommunicationPoint, communicationStepSize);
+    if (lastSuccessfulTime) *lastSuccessfulTime = currentCommunicationPoint + (rc == MODEL_OK ? communicationStepSize : 0.0);
+    if (rc == MODEL_BAD_STEP) {
         logmsg(INST, fmi3Error, "fmi3DoStep: communication step size must be > 0, got %g", communicationStepSize);
         return fmi3Error;
     }
-    if (rc == 1) {
-        logmsg(INST, fmi3Error, "fmi3DoStep: the state became non-finite in the step from t=%g s (F=%g N, y=%g m)",
-               currentCommunicationPoint, INST->model.F, INST->model.y);
+    if (rc != MODEL_OK) {
+        char buf[512];
+        model_describe(INST->model, buf, sizeof(buf));
+        logmsg(INST, fmi3Error, "fmi3DoStep: the state became non-finite in the step from t=%g s (%s)",
+               currentCommunicationPoint, buf);
         INST->state = ST_ERROR;
         return fmi3Error;
     }

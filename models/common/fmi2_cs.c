@@ -1,16 +1,15 @@
 /*
- * FMI 2.0 co-simulation wrapper of the suspension model (model.c).
- * Every fmi2 function is exported; the model-exchange ones return fmi2Error because the
- * FMU declares co-simulation only.
+ * Generic FMI 2.0 co-simulation wrapper around a model that implements model_api.h.
+ * Every fmi2 function is exported; the model-exchange ones return fmi2Error because the FMUs
+ * built with it declare co-simulation only.
  */
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <math.h>
 
 #include "fmi2Functions.h"
-#include "model.h"
+#include "model_api.h"
 
 #ifndef MODEL_GUID
 #error "MODEL_GUID must be defined by the build (it is read from modelDescription.xml)"
@@ -19,7 +18,8 @@
 typedef enum { ST_INSTANTIATED, ST_INITIALIZATION, ST_STEPPING, ST_TERMINATED, ST_ERROR } State;
 
 typedef struct {
-    SuspensionModel model;
+    void *model;
+    double startTime;
     State state;
     int loggingOn;
     char *instanceName;
@@ -27,8 +27,9 @@ typedef struct {
 } Instance;
 
 typedef struct {
-    SuspensionModel model;
     State state;
+    size_t size;
+    /* followed by the model's state bytes */
 } SavedState;
 
 static void logmsg(Instance *inst, fmi2Status status, const char *category, const char *fmt, ...) {
@@ -53,6 +54,25 @@ static void logmsg(Instance *inst, fmi2Status status, const char *category, cons
 static fmi2Status fail(Instance *inst, const char *fmt, const char *what) {
     logmsg(inst, fmi2Error, "logStatusError", fmt, what);
     return fmi2Error;
+}
+
+static int initialized(const Instance *inst) {
+    return inst->state == ST_STEPPING || inst->state == ST_TERMINATED || inst->state == ST_ERROR;
+}
+
+static fmi2Status check(Instance *inst, int rc, const char *func, unsigned vr) {
+    switch (rc) {
+    case MODEL_OK: return fmi2OK;
+    case MODEL_UNKNOWN_VR:
+        logmsg(inst, fmi2Error, "logStatusError", "%s: unknown value reference %u", func, vr);
+        return fmi2Error;
+    case MODEL_NOT_SETTABLE:
+        logmsg(inst, fmi2Error, "logStatusError", "%s: value reference %u cannot be set now", func, vr);
+        return fmi2Error;
+    default:
+        logmsg(inst, fmi2Error, "logStatusError", "%s: invalid value for value reference %u", func, vr);
+        return fmi2Error;
+    }
 }
 
 /* ---------------------------------------------------------------- common */
@@ -88,12 +108,16 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     inst = (Instance *)calloc(1, sizeof(Instance));
     if (!inst) return NULL;
+    inst->model = calloc(1, model_state_size());
     inst->instanceName = (char *)malloc(strlen(instanceName) + 1);
-    if (!inst->instanceName) { free(inst); return NULL; }
+    if (!inst->instanceName || !inst->model) {
+        free(inst->model); free(inst->instanceName); free(inst);
+        return NULL;
+    }
     strcpy(inst->instanceName, instanceName);
     inst->functions = *functions;
     inst->loggingOn = loggingOn;
-    model_set_defaults(&inst->model);
+    model_defaults(inst->model);
     inst->state = ST_INSTANTIATED;
     return inst;
 }
@@ -101,6 +125,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 void fmi2FreeInstance(fmi2Component c) {
     if (!c) return;
     free(INST->instanceName);
+    free(INST->model);
     free(c);
 }
 
@@ -109,7 +134,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
     REQUIRE_INSTANCE();
     if (INST->state != ST_INSTANTIATED) return fail(INST, "%s called in the wrong state", "fmi2SetupExperiment");
-    INST->model.time = startTime;
+    INST->startTime = startTime;
     return fmi2OK;
 }
 
@@ -123,9 +148,11 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     REQUIRE_INSTANCE();
     if (INST->state != ST_INITIALIZATION) return fail(INST, "%s called in the wrong state", "fmi2ExitInitializationMode");
-    if (!(INST->model.m > 0.0)) return fail(INST, "parameter %s must be > 0", "m");
-    if (INST->model.nSubSteps < 1) return fail(INST, "parameter %s must be >= 1", "nSubSteps");
-    model_initialize(&INST->model, INST->model.time);
+    if (model_init(INST->model, INST->startTime) != MODEL_OK) {
+        char buf[512];
+        model_describe(INST->model, buf, sizeof(buf));
+        return fail(INST, "invalid parameters: %s", buf);
+    }
     INST->state = ST_STEPPING;
     return fmi2OK;
 }
@@ -138,44 +165,20 @@ fmi2Status fmi2Terminate(fmi2Component c) {
 
 fmi2Status fmi2Reset(fmi2Component c) {
     REQUIRE_INSTANCE();
-    model_set_defaults(&INST->model);
+    model_defaults(INST->model);
+    INST->startTime = 0.0;
     INST->state = ST_INSTANTIATED;
     return fmi2OK;
 }
 
-/* ---------------------------------------------------------------- getters */
+/* ---------------------------------------------------------------- variables */
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     size_t i;
-    SuspensionModel *s;
     REQUIRE_INSTANCE();
-    s = &INST->model;
     for (i = 0; i < nvr; i++) {
-        switch (vr[i]) {
-        case VR_F: value[i] = s->F; break;
-        case VR_Y: value[i] = (INST->state == ST_STEPPING) ? s->y : s->y_start; break;
-        case VR_V: value[i] = (INST->state == ST_STEPPING) ? s->v : s->v_start; break;
-        case VR_A:
-            if (INST->state == ST_STEPPING) {
-                value[i] = model_acceleration(s, s->y, s->v);
-            } else {
-                SuspensionModel tmp = *s;
-                model_initialize(&tmp, s->time);
-                value[i] = model_acceleration(&tmp, tmp.y, tmp.v);
-            }
-            break;
-        case VR_M: value[i] = s->m; break;
-        case VR_B: value[i] = s->b; break;
-        case VR_C1: value[i] = s->c1; break;
-        case VR_C2: value[i] = s->c2; break;
-        case VR_C3: value[i] = s->c3; break;
-        case VR_F_STATIC: value[i] = s->F_static; break;
-        case VR_Y_START: value[i] = s->y_start; break;
-        case VR_V_START: value[i] = s->v_start; break;
-        default:
-            logmsg(INST, fmi2Error, "logStatusError", "fmi2GetReal: unknown value reference %u", vr[i]);
-            return fmi2Error;
-        }
+        fmi2Status st = check(INST, model_get_float(INST->model, initialized(INST), vr[i], &value[i]), "fmi2GetReal", vr[i]);
+        if (st != fmi2OK) return st;
     }
     return fmi2OK;
 }
@@ -184,11 +187,10 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     size_t i;
     REQUIRE_INSTANCE();
     for (i = 0; i < nvr; i++) {
-        if (vr[i] != VR_NSUBSTEPS) {
-            logmsg(INST, fmi2Error, "logStatusError", "fmi2GetInteger: unknown value reference %u", vr[i]);
-            return fmi2Error;
-        }
-        value[i] = INST->model.nSubSteps;
+        int v = 0;
+        fmi2Status st = check(INST, model_get_int(INST->model, vr[i], &v), "fmi2GetInteger", vr[i]);
+        if (st != fmi2OK) return st;
+        value[i] = v;
     }
     return fmi2OK;
 }
@@ -197,11 +199,10 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     size_t i;
     REQUIRE_INSTANCE();
     for (i = 0; i < nvr; i++) {
-        if (vr[i] != VR_LINEAR) {
-            logmsg(INST, fmi2Error, "logStatusError", "fmi2GetBoolean: unknown value reference %u", vr[i]);
-            return fmi2Error;
-        }
-        value[i] = INST->model.linear ? fmi2True : fmi2False;
+        int v = 0;
+        fmi2Status st = check(INST, model_get_bool(INST->model, vr[i], &v), "fmi2GetBoolean", vr[i]);
+        if (st != fmi2OK) return st;
+        value[i] = v ? fmi2True : fmi2False;
     }
     return fmi2OK;
 }
@@ -213,36 +214,12 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return fail(INST, "%s: this FMU has no String variables", "fmi2GetString");
 }
 
-/* ---------------------------------------------------------------- setters */
-
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     size_t i;
-    SuspensionModel *s;
-    int before_init;
     REQUIRE_INSTANCE();
-    s = &INST->model;
-    before_init = INST->state == ST_INSTANTIATED || INST->state == ST_INITIALIZATION;
     for (i = 0; i < nvr; i++) {
-        switch (vr[i]) {
-        case VR_F: s->F = value[i]; break;
-        case VR_M: s->m = value[i]; break;
-        case VR_B: s->b = value[i]; break;
-        case VR_C1: s->c1 = value[i]; break;
-        case VR_C2: s->c2 = value[i]; break;
-        case VR_C3: s->c3 = value[i]; break;
-        case VR_F_STATIC: s->F_static = value[i]; break;
-        case VR_Y_START:
-            if (!before_init) return fail(INST, "%s can only be set before initialization", "y_start");
-            s->y_start = value[i];
-            break;
-        case VR_V_START:
-            if (!before_init) return fail(INST, "%s can only be set before initialization", "v_start");
-            s->v_start = value[i];
-            break;
-        default:
-            logmsg(INST, fmi2Error, "logStatusError", "fmi2SetReal: value reference %u cannot be set", vr[i]);
-            return fmi2Error;
-        }
+        fmi2Status st = check(INST, model_set_float(INST->model, initialized(INST), vr[i], value[i]), "fmi2SetReal", vr[i]);
+        if (st != fmi2OK) return st;
     }
     return fmi2OK;
 }
@@ -251,14 +228,8 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     size_t i;
     REQUIRE_INSTANCE();
     for (i = 0; i < nvr; i++) {
-        if (vr[i] != VR_NSUBSTEPS) {
-            logmsg(INST, fmi2Error, "logStatusError", "fmi2SetInteger: value reference %u cannot be set", vr[i]);
-            return fmi2Error;
-        }
-        if (INST->state != ST_INSTANTIATED && INST->state != ST_INITIALIZATION)
-            return fail(INST, "%s can only be set before initialization", "nSubSteps");
-        if (value[i] < 1) return fail(INST, "parameter %s must be >= 1", "nSubSteps");
-        INST->model.nSubSteps = value[i];
+        fmi2Status st = check(INST, model_set_int(INST->model, initialized(INST), vr[i], value[i]), "fmi2SetInteger", vr[i]);
+        if (st != fmi2OK) return st;
     }
     return fmi2OK;
 }
@@ -267,13 +238,8 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     size_t i;
     REQUIRE_INSTANCE();
     for (i = 0; i < nvr; i++) {
-        if (vr[i] != VR_LINEAR) {
-            logmsg(INST, fmi2Error, "logStatusError", "fmi2SetBoolean: value reference %u cannot be set", vr[i]);
-            return fmi2Error;
-        }
-        if (INST->state != ST_INSTANTIATED && INST->state != ST_INITIALIZATION)
-            return fail(INST, "%s can only be set before initialization", "linear");
-        INST->model.linear = value[i] ? 1 : 0;
+        fmi2Status st = check(INST, model_set_bool(INST->model, initialized(INST), vr[i], value[i] != fmi2False), "fmi2SetBoolean", vr[i]);
+        if (st != fmi2OK) return st;
     }
     return fmi2OK;
 }
@@ -287,17 +253,20 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 /* ---------------------------------------------------------------- FMU state */
 
+static size_t saved_size(void) { return sizeof(SavedState) + model_state_size(); }
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     SavedState *saved;
     REQUIRE_INSTANCE();
     if (!FMUstate) return fmi2Error;
     saved = (SavedState *)*FMUstate;
     if (!saved) {
-        saved = (SavedState *)malloc(sizeof(SavedState));
+        saved = (SavedState *)malloc(saved_size());
         if (!saved) return fail(INST, "%s: out of memory", "fmi2GetFMUstate");
     }
-    saved->model = INST->model;
     saved->state = INST->state;
+    saved->size = model_state_size();
+    memcpy(saved + 1, INST->model, model_state_size());
     *FMUstate = saved;
     return fmi2OK;
 }
@@ -305,8 +274,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     SavedState *saved = (SavedState *)FMUstate;
     REQUIRE_INSTANCE();
-    if (!saved) return fail(INST, "%s: null state", "fmi2SetFMUstate");
-    INST->model = saved->model;
+    if (!saved || saved->size != model_state_size()) return fail(INST, "%s: not a state of this FMU", "fmi2SetFMUstate");
+    memcpy(INST->model, saved + 1, model_state_size());
     INST->state = saved->state;
     return fmi2OK;
 }
@@ -323,24 +292,28 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     (void)FMUstate;
     REQUIRE_INSTANCE();
-    *size = sizeof(SavedState);
+    *size = saved_size();
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     REQUIRE_INSTANCE();
-    if (!FMUstate || size != sizeof(SavedState)) return fail(INST, "%s: bad state or size", "fmi2SerializeFMUstate");
-    memcpy(serializedState, FMUstate, sizeof(SavedState));
+    if (!FMUstate || size != saved_size()) return fail(INST, "%s: bad state or size", "fmi2SerializeFMUstate");
+    memcpy(serializedState, FMUstate, saved_size());
     return fmi2OK;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *FMUstate) {
     SavedState *saved;
     REQUIRE_INSTANCE();
-    if (size != sizeof(SavedState)) return fail(INST, "%s: bad size", "fmi2DeSerializeFMUstate");
-    saved = (SavedState *)malloc(sizeof(SavedState));
+    if (size != saved_size()) return fail(INST, "%s: bad size", "fmi2DeSerializeFMUstate");
+    saved = (SavedState *)malloc(saved_size());
     if (!saved) return fail(INST, "%s: out of memory", "fmi2DeSerializeFMUstate");
-    memcpy(saved, serializedState, sizeof(SavedState));
+    memcpy(saved, serializedState, saved_size());
+    if (saved->size != model_state_size()) {
+        free(saved);
+        return fail(INST, "%s: not a state of this FMU", "fmi2DeSerializeFMUstate");
+    }
     *FMUstate = saved;
     return fmi2OK;
 }
@@ -375,17 +348,17 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     (void)noSetFMUStatePriorToCurrentPoint;
     REQUIRE_INSTANCE();
     if (INST->state != ST_STEPPING) return fail(INST, "%s called in the wrong state", "fmi2DoStep");
-    INST->model.time = currentCommunicationPoint;
-    rc = model_do_step(&INST->model, communicationStepSize);
-    if (rc == 2) {
+    rc = model_step(INST->model, currentCommunicationPoint, communicationStepSize);
+    if (rc == MODEL_BAD_STEP) {
         logmsg(INST, fmi2Error, "logStatusError", "fmi2DoStep: communication step size must be > 0, got %g",
                communicationStepSize);
         return fmi2Error;
     }
-    if (rc == 1) {
-        logmsg(INST, fmi2Error, "logStatusError",
-               "fmi2DoStep: the state became non-finite in the step from t=%g s (F=%g N, y=%g m)",
-               currentCommunicationPoint, INST->model.F, INST->model.y);
+    if (rc != MODEL_OK) {
+        char buf[512];
+        model_describe(INST->model, buf, sizeof(buf));
+        logmsg(INST, fmi2Error, "logStatusError", "fmi2DoStep: the state became non-finite in the step from t=%g s (%s)",
+               currentCommunicationPoint, buf);
         INST->state = ST_ERROR;
         return fmi2Error;
     }
@@ -405,7 +378,12 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     REQUIRE_INSTANCE();
-    if (s == fmi2LastSuccessfulTime) { *value = INST->model.time; return fmi2OK; }
+    if (s == fmi2LastSuccessfulTime) {
+        double t = 0.0;
+        model_get_float(INST->model, 1, 0u, &t); /* value reference 0 is time, by convention */
+        *value = t;
+        return fmi2OK;
+    }
     return fail(INST, "%s: unsupported status kind", "fmi2GetRealStatus");
 }
 
