@@ -47,6 +47,9 @@ BUNDLED_MODELS: dict[str, dict[int, _FmuRecipe]] = {
         2: _FmuRecipe("suspension", "Suspension", "modelDescription.xml", ("model.c", "api.c"), 2),
         3: _FmuRecipe("suspension", "Suspension3", "modelDescription3.xml", ("model.c", "api.c"), 3),
     },
+    "halfcar": {
+        2: _FmuRecipe("halfcar", "HalfCar", "modelDescription.xml", ("model.c", "api.c"), 2),
+    },
 }
 
 
