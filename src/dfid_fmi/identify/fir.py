@@ -19,9 +19,11 @@ from ..metrics import nee_db
 __all__ = ["lms_fir", "ls_fir"]
 
 
-def _check(u, y, n_taps):
+def _check(u, y, n_taps, allow_mimo=False):
     u = np.asarray(u, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
+    if u.ndim == 2 and allow_mimo and u.shape[1] > 1:
+        return _check_mimo(u, y, n_taps)
     if u.ndim == 2:
         if u.shape[1] != 1:
             raise ValueError(f"FIR identification here takes one input; got {u.shape[1]} input channels")
@@ -41,6 +43,52 @@ def _check(u, y, n_taps):
     if not np.any(u):
         raise ValueError("the drive is all zeros: nothing to identify from")
     return u, y, n_taps
+
+
+def _check_mimo(u, y, n_taps):
+    y = y[:, None] if y.ndim == 1 else y
+    if y.shape[0] != u.shape[0]:
+        raise ValueError(f"drive ({u.shape}) and response ({y.shape}) must have the same number of rows")
+    n_taps = int(n_taps)
+    if n_taps < 1:
+        raise ValueError(f"n_taps must be >= 1, got {n_taps}")
+    if n_taps > u.shape[0]:
+        raise ValueError(f"n_taps = {n_taps} is larger than the data ({u.shape[0]} samples): "
+                         "use fewer taps or a longer excitation")
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
+        raise ValueError("drive and response must be finite")
+    silent = [j for j in range(u.shape[1]) if not np.any(u[:, j])]
+    if silent:
+        raise ValueError(f"drive channel(s) {silent} are all zeros: every input must be excited")
+    return np.ascontiguousarray(u), np.ascontiguousarray(y), n_taps
+
+
+@numba.njit(cache=True)
+def _nlms_epoch_mimo(u, y, w, mu_n, eps):
+    """One pass of multichannel normalized LMS for one output: w (M, Q), u (K, M), y (K,)."""
+    n, m_n = u.shape
+    q_len = w.shape[1]
+    norm = 0.0
+    err_energy = 0.0
+    for k in range(n):
+        for m in range(m_n):
+            norm += u[k, m] * u[k, m]
+            if k >= q_len:
+                norm -= u[k - q_len, m] * u[k - q_len, m]
+        if norm < 0.0:
+            norm = 0.0
+        top = min(q_len, k + 1)
+        yhat = 0.0
+        for m in range(m_n):
+            for q in range(top):
+                yhat += w[m, q] * u[k - q, m]
+        e = y[k] - yhat
+        err_energy += e * e
+        g = mu_n * e / (norm + eps)
+        for m in range(m_n):
+            for q in range(top):
+                w[m, q] += g * u[k - q, m]
+    return err_energy
 
 
 @numba.njit(cache=True)
@@ -96,11 +144,11 @@ def lms_fir(u, y, n_taps: int = 1000, epochs: int = 100, mu_n: float = 0.5, deca
 
     Returns
     -------
-    taps : ndarray, shape (Q, P)
+    taps : ndarray, shape (Q, P), or (Q, P, M) for a drive with M > 1 columns
     learning_curve_db : ndarray, shape (epochs, P)
         NEE [dB] of the a-priori prediction error over each epoch.
     """
-    u, y, n_taps = _check(u, y, n_taps)
+    u, y, n_taps = _check(u, y, n_taps, allow_mimo=True)
     if not (0 < mu_n < 2):
         raise ValueError(f"mu_n must be in (0, 2) for a stable normalized LMS, got {mu_n}")
     epochs = int(epochs)
@@ -108,21 +156,26 @@ def lms_fir(u, y, n_taps: int = 1000, epochs: int = 100, mu_n: float = 0.5, deca
         raise ValueError(f"epochs must be >= 1, got {epochs}")
     if decay_epochs is not None and not decay_epochs > 0:
         raise ValueError(f"decay_epochs must be > 0 or None, got {decay_epochs}")
-    eps = regularization * float(np.dot(u, u)) / u.shape[0] * n_taps + 1e-300
-    taps = np.zeros((n_taps, y.shape[1]))
+    mimo = u.ndim == 2
+    eps = regularization * float(np.sum(u * u)) / u.shape[0] * n_taps + 1e-300
+    taps = np.zeros((n_taps, y.shape[1], u.shape[1])) if mimo else np.zeros((n_taps, y.shape[1]))
     curve = np.zeros((epochs, y.shape[1]))
     t0 = time.perf_counter()
     for p in range(y.shape[1]):
         yp = np.ascontiguousarray(y[:, p])
         energy = float(np.dot(yp, yp))
-        w = np.zeros(n_taps)
+        w = np.zeros((u.shape[1], n_taps)) if mimo else np.zeros(n_taps)
         for ep in range(epochs):
             mu = mu_n if decay_epochs is None else mu_n / (1.0 + ep / decay_epochs)
-            curve[ep, p] = 10 * np.log10(max(_nlms_epoch(u, yp, w, mu, eps) / energy, 1e-300))
+            kernel = _nlms_epoch_mimo if mimo else _nlms_epoch
+            curve[ep, p] = 10 * np.log10(max(kernel(u, yp, w, mu, eps) / energy, 1e-300))
             if progress and ((ep + 1) % 10 == 0 or ep + 1 == epochs):
                 print(f"  LMS output {p + 1}/{y.shape[1]} epoch {ep + 1}/{epochs}: NEE {curve[ep, p]:.1f} dB "
                       f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr, flush=True)
-        taps[:, p] = w
+        if mimo:
+            taps[:, p, :] = w.T
+        else:
+            taps[:, p] = w
     return taps, curve
 
 
@@ -144,9 +197,12 @@ def ls_fir(u, y, n_taps: int = 1000, ridge: float = 1e-4):
 
     Returns
     -------
-    taps : ndarray, shape (Q, P)
+    taps : ndarray, shape (Q, P), or (Q, P, M) for a drive with M > 1 columns (block-Toeplitz
+        normal equations solved densely)
     """
-    u, y, n_taps = _check(u, y, n_taps)
+    u, y, n_taps = _check(u, y, n_taps, allow_mimo=True)
+    if u.ndim == 2:
+        return _ls_fir_mimo(u, y, n_taps, ridge)
     n = u.shape[0]
     r_uu = signal.correlate(u, u, mode="full", method="fft")[n - 1:n - 1 + n_taps]
     col = r_uu.copy()
@@ -156,6 +212,37 @@ def ls_fir(u, y, n_taps: int = 1000, ridge: float = 1e-4):
         r_yu = signal.correlate(y[:, p], u, mode="full", method="fft")[n - 1:n - 1 + n_taps]
         taps[:, p] = linalg.solve_toeplitz(col, r_yu)
     return taps
+
+
+def _xcorr(a, b, n_lags):
+    """r[l] = Σ_k a[k + l] · b[k] for l = 0 .. n_lags-1 (by FFT)."""
+    n = a.shape[0]
+    return signal.correlate(a, b, mode="full", method="fft")[n - 1:n - 1 + n_lags]
+
+
+def _ls_fir_mimo(u, y, n_taps, ridge):
+    """Block-Toeplitz normal equations of the P x M FIR bank, solved densely (M·Q unknowns)."""
+    n, m_n = u.shape
+    q = n_taps
+    big = np.zeros((m_n * q, m_n * q))
+    lags = np.arange(q)
+    diff = lags[:, None] - lags[None, :]           # i - j
+    for a in range(m_n):
+        for b in range(a, m_n):
+            r_pos = _xcorr(u[:, a], u[:, b], q)     # Σ u_a[k+l] u_b[k]
+            r_neg = _xcorr(u[:, b], u[:, a], q)     # Σ u_b[k+l] u_a[k]
+            # R[a, b][i, j] = Σ_k u_a[k - i] u_b[k - j] = r_ab(j - i)
+            block = np.where(diff <= 0, r_pos[np.abs(diff)], r_neg[np.abs(diff)])
+            big[a * q:(a + 1) * q, b * q:(b + 1) * q] = block
+            if a != b:
+                big[b * q:(b + 1) * q, a * q:(a + 1) * q] = block.T
+    big[np.diag_indices_from(big)] += ridge * np.mean(np.diag(big))
+    rhs = np.zeros((m_n * q, y.shape[1]))
+    for a in range(m_n):
+        for p in range(y.shape[1]):
+            rhs[a * q:(a + 1) * q, p] = _xcorr(y[:, p], u[:, a], q)   # Σ y[k] u_a[k - i]
+    sol = linalg.solve(big, rhs, assume_a="pos")
+    return np.transpose(sol.reshape(m_n, q, y.shape[1]), (1, 2, 0))  # (Q, P, M)
 
 
 def fit_nee_db(taps, u, y) -> float:

@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 from scipy import signal
 
-__all__ = ["estimate_frf", "frf_to_fir", "low_coherence_bands", "CoherenceWarning"]
+__all__ = ["estimate_frf", "estimate_frf_mimo", "frf_to_fir", "low_coherence_bands", "CoherenceWarning"]
 
 
 class CoherenceWarning(UserWarning):
@@ -71,6 +71,55 @@ def estimate_frf(u, y, fs: float, *, estimator: str = "h1", nperseg: int = 8192,
     return f, np.stack(hs, axis=1), np.stack(cohs, axis=1)
 
 
+def estimate_frf_mimo(u, y, fs: float, *, nperseg: int = 8192, noverlap: int | None = None, window="hann",
+                      detrend=False):
+    """MIMO H1 from simultaneous uncorrelated excitation of all M inputs.
+
+    Per frequency ``H = S_yu S_uu⁻¹`` from the Welch cross-spectral matrices.
+
+    Returns
+    -------
+    f : ndarray (F,)
+    h : ndarray (F, P, M), complex
+    ordinary : ndarray (F, P, M)
+        Ordinary coherence of each output with each input.
+    multiple : ndarray (F, P)
+        Multiple coherence of each output with all inputs together.
+    """
+    u = np.asarray(u, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    u = u[:, None] if u.ndim == 1 else u
+    y = y[:, None] if y.ndim == 1 else y
+    if y.shape[0] != u.shape[0]:
+        raise ValueError(f"drive has {u.shape[0]} rows but response has {y.shape[0]}")
+    if int(nperseg) > u.shape[0]:
+        raise ValueError(f"nperseg = {nperseg} is longer than the data ({u.shape[0]} samples)")
+    kw = dict(fs=fs, window=window, nperseg=int(nperseg), noverlap=noverlap, detrend=detrend)
+    m_n, p_n = u.shape[1], y.shape[1]
+    f, _ = signal.welch(u[:, 0], **kw)
+    s_uu = np.zeros((f.size, m_n, m_n), dtype=complex)
+    s_uy = np.zeros((f.size, m_n, p_n), dtype=complex)
+    s_yy = np.zeros((f.size, p_n))
+    for i in range(m_n):
+        for j in range(m_n):
+            s_uu[:, i, j] = signal.csd(u[:, i], u[:, j], **kw)[1]
+        for p in range(p_n):
+            s_uy[:, i, p] = signal.csd(u[:, i], y[:, p], **kw)[1]  # E[conj(U_i) Y_p]
+    for p in range(p_n):
+        s_yy[:, p] = signal.welch(y[:, p], **kw)[1]
+    scale = np.maximum(np.abs(np.trace(s_uu, axis1=1, axis2=2)).real, 1e-300)[:, None, None]
+    reg = 1e-12 * scale * np.eye(m_n)[None]
+    x = np.linalg.solve(s_uu + reg, s_uy)                      # (F, M, P) = S_uu⁻¹ S_uy
+    h = np.swapaxes(x, 1, 2)                                     # (F, P, M)
+    diag = np.real(np.einsum("fii->fi", s_uu))                   # (F, M)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ordinary = np.abs(np.swapaxes(s_uy, 1, 2)) ** 2 / (diag[:, None, :] * s_yy[:, :, None])
+        multiple = np.real(np.einsum("fmp,fmp->fp", np.conj(s_uy), x)) / s_yy
+    ordinary = np.clip(np.nan_to_num(ordinary), 0.0, 1.0)
+    multiple = np.clip(np.nan_to_num(multiple), 0.0, 1.0)
+    return f, h, ordinary, multiple
+
+
 def band_taper(f, band_hz, taper_fraction: float = 0.25) -> np.ndarray:
     """1 inside the band, half-cosine roll-off to 0 over ``taper_fraction`` of the band edge
     above it (and below a non-zero low edge), 0 further out."""
@@ -96,7 +145,7 @@ def frf_to_fir(f, h, n_taps: int, fs: float, band_hz=None, taper_fraction: float
     ----------
     f : ndarray, shape (F,)
         rfft frequency grid [Hz] (as returned by :func:`estimate_frf`).
-    h : ndarray, shape (F,) or (F, P)
+    h : ndarray, shape (F,), (F, P) or (F, P, M)
     n_taps : int
         Taps kept (at most the grid's ``2·(F−1)``).
     fs : float
@@ -110,7 +159,11 @@ def frf_to_fir(f, h, n_taps: int, fs: float, band_hz=None, taper_fraction: float
     if n_taps > n_fft:
         raise ValueError(f"n_taps = {n_taps} exceeds the FRF's impulse-response length {n_fft} "
                          "(raise nperseg)")
-    hh = h * band_taper(f, band_hz, taper_fraction)[:, None] if band_hz is not None else h.copy()
+    if band_hz is not None:
+        w = band_taper(f, band_hz, taper_fraction).reshape((-1,) + (1,) * (h.ndim - 1))
+        hh = h * w
+    else:
+        hh = h.copy()
     hh[-1] = hh[-1].real  # the Nyquist bin of a real signal is real
     return np.fft.irfft(hh, n=n_fft, axis=0)[:n_taps]
 

@@ -30,11 +30,18 @@ class InverseFRF(UpdateLaw):
         Correct only inside this band (default: all frequencies).
     taper_fraction : float
         Edge roll-off of the band, as a fraction of the edge frequency.
+    regularization : {"tikhonov", "svd"}
+        ``(ĤᴴĤ + εI)⁻¹Ĥᴴ`` or a truncated-SVD pseudo-inverse that drops the singular values
+        below ``sqrt(ε)·σ_max`` (per frequency, MIMO).
+    block : int
+        Frequencies processed at once while building the inverse (bounds the memory of long
+        records; the result does not depend on it).
     """
 
     name = "inverse-frf"
 
-    def __init__(self, step=1.0, epsilon: float = 1e-3, band_hz=None, taper_fraction: float = 0.25):
+    def __init__(self, step=1.0, epsilon: float = 1e-3, band_hz=None, taper_fraction: float = 0.25,
+                 regularization: str = "tikhonov", block: int = 65536):
         super().__init__()
         beta = np.atleast_1d(np.asarray(step, dtype=np.float64))
         if np.any(~np.isfinite(beta)) or np.any(beta <= 0):
@@ -46,6 +53,10 @@ class InverseFRF(UpdateLaw):
         self.epsilon = float(epsilon)
         self.band_hz = band_hz
         self.taper_fraction = taper_fraction
+        if regularization not in ("tikhonov", "svd"):
+            raise ValueError(f"regularization must be 'tikhonov' or 'svd', got {regularization!r}")
+        self.regularization = regularization
+        self.block = int(block)
 
     def _setup(self, model, target):
         k = target.shape[0]
@@ -55,13 +66,31 @@ class InverseFRF(UpdateLaw):
         self.n_fft = sfft.next_fast_len(k + 2 * q, real=True)
         h = np.fft.rfft(model.taps, n=self.n_fft, axis=0)                      # (F, P, M)
         f = np.fft.rfftfreq(self.n_fft, model.step_size)
-        hh = np.conj(np.swapaxes(h, 1, 2))                                      # (F, M, P)
-        gram = hh @ h                                                           # (F, M, M)
-        sig2 = np.max(np.linalg.eigvalsh(gram)[:, -1])
-        eps = self.epsilon * sig2
-        inv = np.linalg.solve(gram + eps * np.eye(m_n)[None], hh)              # (F, M, P)
+        if p_n == 1 and m_n == 1:
+            g2 = np.abs(h[:, 0, 0]) ** 2
+            eps = self.epsilon * g2.max()
+            inv = (np.conj(h[:, 0, 0]) / (g2 + eps))[:, None, None]
+        else:
+            sig_max = 0.0
+            for a in range(0, h.shape[0], self.block):
+                sig_max = max(sig_max, float(np.max(np.linalg.svd(h[a:a + self.block], compute_uv=False)[:, 0])))
+            eps = self.epsilon * sig_max ** 2
+            inv = np.empty((h.shape[0], m_n, p_n), dtype=complex)
+            eye = np.eye(m_n)[None]
+            for a in range(0, h.shape[0], self.block):
+                hb = h[a:a + self.block]
+                hh = np.conj(np.swapaxes(hb, 1, 2))                              # (B, M, P)
+                if self.regularization == "tikhonov":
+                    inv[a:a + self.block] = np.linalg.solve(hh @ hb + eps * eye, hh)
+                else:
+                    u_, sv, vh = np.linalg.svd(hb, full_matrices=False)
+                    keep = sv >= np.sqrt(self.epsilon) * sig_max
+                    sinv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+                    inv[a:a + self.block] = np.conj(np.swapaxes(vh, 1, 2)) @ (sinv[:, :, None] *
+                                                                               np.conj(np.swapaxes(u_, 1, 2)))
+        del h
         if self.band_hz is not None:
-            inv = inv * band_taper(f, self.band_hz, self.taper_fraction)[:, None, None]
+            inv *= band_taper(f, self.band_hz, self.taper_fraction)[:, None, None]
         self.inverse = inv
         self.frequencies_hz = f
 
@@ -74,4 +103,5 @@ class InverseFRF(UpdateLaw):
 
     def describe(self):
         return {**super().describe(), "beta": self.beta.tolist(), "epsilon": self.epsilon,
-                "band_hz": None if self.band_hz is None else list(self.band_hz)}
+                "band_hz": None if self.band_hz is None else list(self.band_hz),
+                "regularization": self.regularization}

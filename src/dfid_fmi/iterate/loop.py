@@ -127,10 +127,21 @@ def _write_log(log, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def _row(it, drive, response, target, dyn_ref, inputs, outputs, step, wall, event):
+def _weighted_nee_db(e, ref, weights) -> float:
+    num = float(np.sum(weights * np.sum(e * e, axis=0)))
+    den = float(np.sum(weights * np.sum(ref * ref, axis=0)))
+    return 10.0 * np.log10(num / den) if num > 0 else float("-inf")
+
+
+def _row(it, drive, response, target, dyn_ref, inputs, outputs, step, wall, event, weights):
     e = target - response
-    row = {"iteration": it, "nee_db": nee_db(e, target), "nee_dyn_db": nee_db(e, dyn_ref)}
+    row = {"iteration": it, "nee_db": _weighted_nee_db(e, target, weights),
+           "nee_dyn_db": _weighted_nee_db(e, dyn_ref, weights)}
+    multi = len(outputs) > 1
     for j, name in enumerate(outputs):
+        if multi:
+            row[f"nee_db[{name}]"] = nee_db(e[:, j], target[:, j]) if np.any(target[:, j]) else float("nan")
+            row[f"nee_dyn_db[{name}]"] = nee_db(e[:, j], dyn_ref[:, j]) if np.any(dyn_ref[:, j]) else float("nan")
         row[f"max_abs_error[{name}]"] = float(np.max(np.abs(e[:, j])))
         row[f"rms_error[{name}]"] = float(np.sqrt(np.mean(e[:, j] ** 2)))
     for j, name in enumerate(inputs):
@@ -144,7 +155,8 @@ def _row(it, drive, response, target, dyn_ref, inputs, outputs, step, wall, even
 
 def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_db: float = -40.0,
              max_iter: int = 50, slices=None, slice_taper_s: float = 0.2, rollback_margin_db: float = 1.0,
-             min_scale: float = 1e-3, keep_responses: bool = False, log_path=None, progress=None) -> DfidResult:
+             min_scale: float = 1e-3, channel_weights=None, stop_rule: str = "total",
+             keep_responses: bool = False, keep_dir=None, log_path=None, progress=None) -> DfidResult:
     """Iterate a drive on a rig until the response matches the target.
 
     Each iteration is one physical test: play the drive, compute ``e = d − y``, log, stop at the
@@ -176,8 +188,16 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
         the best drive and halves the law's step (logged as ``rollback``).
     min_scale : float
         Give up (event ``stalled``) once the step has been halved below this fraction.
+    channel_weights : sequence of float, optional
+        Output weights w_p of the overall NEE ``Σ_p w_p Σe_p² / Σ_p w_p Σd_p²`` (default 1 each:
+        ``Σe²/Σd²``). Per-channel NEE columns are logged for several outputs.
+    stop_rule : {"total", "every"}
+        Stop when the weighted total NEE passes the threshold, or only when every channel does.
     keep_responses : bool
-        Keep every iteration's response and drive in the result (memory: 2·K·(M+P) floats each).
+        Keep every iteration's response and drive in the result (memory: K·(M+P) floats each).
+    keep_dir : path, optional
+        With ``keep_responses``, spill them to ``.npy`` files in this folder instead of memory;
+        ``result.drives`` / ``result.responses`` are then memory-mapped arrays.
     log_path : path, optional
         Rewrite this CSV after every iteration, so the log survives a crash.
     progress : bool, optional
@@ -226,6 +246,15 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     dyn_ref = target - target.mean(axis=0)
     if not np.any(dyn_ref):
         dyn_ref = target
+    weights = np.ones(p) if channel_weights is None else np.asarray(channel_weights, dtype=np.float64).reshape(-1)
+    if weights.shape != (p,) or np.any(weights < 0) or not np.any(weights > 0):
+        raise ValueError(f"channel_weights must be {p} non-negative numbers (one per output {list(rig.outputs)}), "
+                         f"got {channel_weights}")
+    if stop_rule not in ("total", "every"):
+        raise ValueError(f"stop_rule must be 'total' or 'every', got {stop_rule!r}")
+    if keep_dir is not None:
+        keep_dir = Path(keep_dir)
+        keep_dir.mkdir(parents=True, exist_ok=True)
     if model is not None:
         if tuple(model.inputs) != tuple(rig.inputs) or tuple(model.outputs) != tuple(rig.outputs):
             raise ValueError(f"the model maps {list(model.inputs)} -> {list(model.outputs)} but the rig has "
@@ -246,9 +275,14 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     it = 0
     result_state = {}
 
+    def passed(r):
+        if stop_rule == "every" and len(outputs) > 1:
+            return all(r[f"nee_db[{n}]"] <= threshold_db for n, w in zip(outputs, weights) if w > 0)
+        return r["nee_db"] <= threshold_db
+
     def make_result(last_drive):
         bn, bi, bd, br = best
-        thr = [r["iteration"] for r in rows if r["nee_db"] <= threshold_db]
+        thr = [r["iteration"] for r in rows if passed(r)]
         return DfidResult(drive=bd, response=br, target=target, log=pd.DataFrame(rows), best_iteration=bi,
                           converged=bool(thr), iterations_to_threshold=(thr[0] if thr else None),
                           last_drive=last_drive, inputs=inputs, outputs=outputs, step_size=rig.step_size,
@@ -269,14 +303,20 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
             raise DfidAborted(f"the rig failed at iteration {it}: {exc}; the best drive so far "
                               f"(iteration {best[1]}, NEE {best[0]:.2f} dB) is in .result", result) from exc
         error = target - response
-        nee = nee_db(error, target)
+        nee = _weighted_nee_db(error, target, weights)
         if best is not None and nee > best[0] + rollback_margin_db:
             event = (event + ";" if event else "") + "rollback"
         rows.append(_row(it, drive, response, target, dyn_ref, inputs, outputs, step_used,
-                         time.perf_counter() - t0, event))
+                         time.perf_counter() - t0, event, weights))
         if keep_responses:
-            responses.append(response.copy())
-            drives.append(drive.copy())
+            if keep_dir is None:
+                responses.append(response.copy())
+                drives.append(drive.copy())
+            else:
+                np.save(keep_dir / f"response_{it:04d}.npy", response)
+                np.save(keep_dir / f"drive_{it:04d}.npy", drive)
+                responses.append(np.load(keep_dir / f"response_{it:04d}.npy", mmap_mode="r"))
+                drives.append(np.load(keep_dir / f"drive_{it:04d}.npy", mmap_mode="r"))
         if best is None or nee < best[0]:
             best = (nee, it, drive.copy(), response.copy())
         if progress:
@@ -286,7 +326,7 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
                   file=sys.stderr, flush=True)
         if log_path is not None:
             _write_log(pd.DataFrame(rows), log_path)
-        if nee <= threshold_db or it >= max_iter:
+        if passed(rows[-1]) or it >= max_iter:
             break
         t1 = time.perf_counter()
         event = ""

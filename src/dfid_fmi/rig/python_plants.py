@@ -112,3 +112,72 @@ SUSPENSION = PythonPlant(
 )
 
 PLANTS = {"suspension": SUSPENSION}
+
+
+# --------------------------------------------------------------------------- linear state space
+
+@numba.njit(cache=True)
+def _lti_kernel(drive, ad, bd, c, d, y0, out):
+    n_rows = drive.shape[0]
+    nx = ad.shape[0]
+    x = np.zeros(nx)
+    xn = np.zeros(nx)
+    for k in range(n_rows):
+        u = drive[k]
+        for p in range(out.shape[1]):
+            acc = y0[p]
+            for i in range(nx):
+                acc += c[p, i] * x[i]
+            for m in range(u.shape[0]):
+                acc += d[p, m] * u[m]
+            out[k, p] = acc
+        for i in range(nx):
+            acc = 0.0
+            for j in range(nx):
+                acc += ad[i, j] * x[j]
+            for m in range(u.shape[0]):
+                acc += bd[i, m] * u[m]
+            xn[i] = acc
+        for i in range(nx):
+            x[i] = xn[i]
+    return 0, n_rows
+
+
+def linear_plant(a, b, c, d=None, *, step_size: float = 0.001, inputs=None, outputs=None, offset=None,
+                 name: str = "linear") -> PythonPlant:
+    """A linear time-invariant plant from continuous state-space matrices (ZOH at ``step_size``).
+
+    Follows the rig sample convention: row k reads ``y_k = C x_k + D u_k + offset`` after setting
+    ``u_k``, then steps ``x_{k+1} = A_d x_k + B_d u_k``. Starts at rest (x = 0).
+
+    Parameters
+    ----------
+    a, b, c, d : array_like
+        Continuous-time matrices (n×n, n×M, P×n, P×M).
+    step_size : float
+        Sample time [s] of the zero-order-hold discretization.
+    inputs, outputs : sequence of str, optional
+        Channel names (default ``u1..uM``, ``y1..yP``).
+    offset : sequence of float, optional
+        Output at rest (the operating point), default zeros.
+    """
+    from scipy import signal
+
+    a = np.atleast_2d(np.asarray(a, dtype=np.float64))
+    b = np.atleast_2d(np.asarray(b, dtype=np.float64))
+    c = np.atleast_2d(np.asarray(c, dtype=np.float64))
+    m_n, p_n = b.shape[1], c.shape[0]
+    d = np.zeros((p_n, m_n)) if d is None else np.atleast_2d(np.asarray(d, dtype=np.float64))
+    ad, bd, cd, dd, _ = signal.cont2discrete((a, b, c, d), step_size, method="zoh")
+    inputs = tuple(inputs or [f"u{i + 1}" for i in range(m_n)])
+    outputs = tuple(outputs or [f"y{i + 1}" for i in range(p_n)])
+    y0 = np.zeros(p_n) if offset is None else np.asarray(offset, dtype=np.float64).reshape(p_n)
+    mats = tuple(np.ascontiguousarray(x) for x in (ad, bd, cd, dd))
+
+    def kernel(drive, params, out, h):
+        if abs(h - step_size) > 1e-12 * step_size:
+            return 2, 0
+        return _lti_kernel(drive, *mats, y0, out)
+
+    return PythonPlant(name=name, inputs=inputs, outputs=outputs, parameters={}, default_step_size=step_size,
+                       kernel=kernel, failures={2: f"this plant was discretized at {step_size} s only"})
