@@ -125,3 +125,18 @@ def test_target_command(tmp_path, capsys):
     assert "8-16 Hz" in text and "% of dynamic energy" in text
     df = pd.read_csv(out)
     assert list(df.columns) == ["time", "y"] and len(df) == 5000
+
+
+def test_run_mimo_halfcar_with_multi_column_target(tmp_path, capsys):
+    from dfid_fmi.targets import preset_target
+
+    d = np.hstack([preset_target("paper-like", 6.0, 0.001, seed=0), preset_target("paper-like", 6.0, 0.001, seed=1)])
+    csv = write_timeseries_csv(tmp_path / "t.csv", np.arange(len(d)) * 0.001, d, ["y_front", "y_rear"])
+    out = tmp_path / "hc"
+    rc = main(["run", "--fmu", "halfcar", "--input", "F_front", "--input", "F_rear", "--target", str(csv),
+               "--method", "inverse-frf", "--max-iter", "15", "--out", str(out)])
+    assert rc == 0
+    log = pd.read_csv(out / "log.csv")
+    assert {"nee_db[y_front]", "nee_db[y_rear]", "drive_rms[F_front]", "drive_rms[F_rear]"} <= set(log.columns)
+    assert list(pd.read_csv(out / "drive.csv").columns) == ["time", "F_front", "F_rear"]
+    assert json.loads((out / "summary.json").read_text())["status"] == "converged"

@@ -11,7 +11,8 @@ File format (see ``examples/campaign_paper.toml``)::
     [campaign]            name, threshold_db (-40), max_iter (50), slices ([[t0, t1], ...])
     [plants.NAME]         fmu (path relative to the file, or a bundled name), inputs, outputs,
                           start = {param = value}, identification = {...} (overrides)
-    [targets.NAME]        preset = "paper-like" | "broadband" (+ seed, duration_s, options = {...})
+    [targets.NAME]        preset = "paper-like" | "broadband" (+ seed, duration_s, options = {...});
+                          a plant with P outputs gets P independent signals (seeds seed .. seed+P-1)
                           or csv = "file.csv" (+ resample)
     [identification]      method = "lms" | "ls" | "h1" | "auto", rms, band_hz, duration_s, n_taps,
                           epochs, seed ("auto" derives band, level and taps from the target)
@@ -379,10 +380,10 @@ def _make_target(target: dict, rig):
     if "csv" in target:
         _, d = load_target_csv(target["csv"], rig.outputs, rig.step_size, resample=target.get("resample", False))
         return d
-    if len(rig.outputs) != 1:
-        raise CampaignError(f"preset targets have one channel; the plant has outputs {list(rig.outputs)}")
-    return preset_target(target["preset"], float(target.get("duration_s", 25.0)), rig.step_size,
-                         seed=int(target.get("seed", 0)), **target.get("options", {}))
+    # one independent preset signal per output channel (seeds seed, seed+1, ...)
+    seed = int(target.get("seed", 0))
+    return np.hstack([preset_target(target["preset"], float(target.get("duration_s", 25.0)), rig.step_size,
+                                    seed=seed + j, **target.get("options", {})) for j in range(len(rig.outputs))])
 
 
 def _identify_task(definition: dict, model_path: str) -> dict:

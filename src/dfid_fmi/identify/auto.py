@@ -77,28 +77,40 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float = 60.
     q = n_taps or min(_memory_taps(pulse.taps), max(64, target.shape[0] // 4))
     from .excitation import band_limited_noise
 
-    unit = band_limited_noise(min(duration_s, 20.0), h, band, 1.0, seed=seed + 12345)
-    resp_unit = pulse.predict(unit, deviation=True)
-    dev = target - rig.play(np.zeros((target.shape[0], len(rig.inputs))))
+    m_n = len(rig.inputs)
+    unit = band_limited_noise(min(duration_s, 20.0), h, band, 1.0, seed=seed + 12345, n_channels=m_n)
+    dev = target - rig.play(np.zeros((target.shape[0], m_n)))
+    want_p = np.sqrt(np.mean(dev ** 2, axis=0))                       # (P,)
     want = float(np.sqrt(np.mean(dev ** 2)))
-    got = float(np.sqrt(np.mean(resp_unit ** 2)))
-    if got == 0:
+    # response RMS of each output to unit-RMS noise on each input alone (linearized rig)
+    gains = np.zeros((len(rig.outputs), m_n))
+    for m in range(m_n):
+        only = np.zeros_like(unit)
+        only[:, m] = unit[:, m]
+        gains[:, m] = np.sqrt(np.mean(pulse.predict(only, deviation=True) ** 2, axis=0))
+    if not np.any(gains > 0):
         raise ExcitationError("the linearized rig does not respond in the target's band")
-    rms = want / got
+    # per input: the level that gives the target's RMS on the outputs it drives most, shared
+    # between the M inputs that drive together
+    rms = np.array([np.median(want_p[gains[:, m] > 0] / gains[gains[:, m] > 0, m]) if np.any(gains[:, m] > 0)
+                    else 1.0 for m in range(m_n)]) / np.sqrt(m_n)
+    rms_text = ", ".join(f"{r:.4g} {n}" for r, n in zip(rms, rig.inputs))
+    if m_n == 1:
+        rms = float(rms[0])
     if progress:
         print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps, excitation rms "
-              f"{rms:.4g} {rig.inputs[0]} for a response rms of {want:.4g}", file=sys.stderr, flush=True)
+              f"{rms_text} for a response rms of {want:.4g}", file=sys.stderr, flush=True)
     last = None
     for attempt in range(max_retries):
         try:
             model = identify(rig, method, band_hz=band, rms=rms, duration_s=duration_s, seed=seed,
                              n_taps=q, progress=progress)
-            model.info["auto"] = {"band_hz": list(band), "rms": rms, "n_taps": q,
+            model.info["auto"] = {"band_hz": list(band), "rms": np.atleast_1d(rms).tolist(), "n_taps": q,
                                   "target_response_rms": want, "retries": attempt}
             return model
         except ExcitationError as exc:
             last = exc
-            rms *= 0.5
+            rms = rms * 0.5
             if progress:
-                print(f"identify: the rig failed, retrying at rms {rms:.4g}", file=sys.stderr, flush=True)
+                print(f"identify: the rig failed, retrying at half the level", file=sys.stderr, flush=True)
     raise last

@@ -63,6 +63,7 @@ class InverseFRF(UpdateLaw):
         q, p_n, m_n = model.taps.shape
         if self.beta.size not in (1, m_n):
             raise ValueError(f"step has {self.beta.size} values but the model has {m_n} inputs")
+        self.inverse = None   # release a previous inverse before building the next
         self.n_fft = sfft.next_fast_len(k + 2 * q, real=True)
         h = np.fft.rfft(model.taps, n=self.n_fft, axis=0)                      # (F, P, M)
         f = np.fft.rfftfreq(self.n_fft, model.step_size)
@@ -75,10 +76,11 @@ class InverseFRF(UpdateLaw):
             for a in range(0, h.shape[0], self.block):
                 sig_max = max(sig_max, float(np.max(np.linalg.svd(h[a:a + self.block], compute_uv=False)[:, 0])))
             eps = self.epsilon * sig_max ** 2
-            inv = np.empty((h.shape[0], m_n, p_n), dtype=complex)
+            # square banks are inverted in place, block by block (one (F, M, M) array in memory)
+            inv = h if p_n == m_n else np.empty((h.shape[0], m_n, p_n), dtype=complex)
             eye = np.eye(m_n)[None]
             for a in range(0, h.shape[0], self.block):
-                hb = h[a:a + self.block]
+                hb = h[a:a + self.block].copy()
                 hh = np.conj(np.swapaxes(hb, 1, 2))                              # (B, M, P)
                 if self.regularization == "tikhonov":
                     inv[a:a + self.block] = np.linalg.solve(hh @ hb + eps * eye, hh)

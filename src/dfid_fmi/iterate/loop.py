@@ -127,21 +127,28 @@ def _write_log(log, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def _weighted_nee_db(e, ref, weights) -> float:
-    num = float(np.sum(weights * np.sum(e * e, axis=0)))
-    den = float(np.sum(weights * np.sum(ref * ref, axis=0)))
+def _db(num, den) -> float:
+    if den <= 0:
+        return float("nan")
     return 10.0 * np.log10(num / den) if num > 0 else float("-inf")
 
 
-def _row(it, drive, response, target, dyn_ref, inputs, outputs, step, wall, event, weights):
-    e = target - response
-    row = {"iteration": it, "nee_db": _weighted_nee_db(e, target, weights),
-           "nee_dyn_db": _weighted_nee_db(e, dyn_ref, weights)}
+def _weighted_nee_db(e_energy, ref_energy, weights) -> float:
+    """``Σ_p w_p E_p / Σ_p w_p D_p`` in dB from per-channel energies."""
+    return _db(float(np.sum(weights * e_energy)), float(np.sum(weights * ref_energy)))
+
+
+def _row(it, drive, e, energies, inputs, outputs, step, wall, event, weights):
+    """A log row; ``energies`` = (Σd², Σ(d − mean d)²) per channel, ``e`` = d − y."""
+    d2, dyn2 = energies
+    e2 = np.sum(e * e, axis=0)
+    row = {"iteration": it, "nee_db": _weighted_nee_db(e2, d2, weights),
+           "nee_dyn_db": _weighted_nee_db(e2, dyn2, weights)}
     multi = len(outputs) > 1
     for j, name in enumerate(outputs):
         if multi:
-            row[f"nee_db[{name}]"] = nee_db(e[:, j], target[:, j]) if np.any(target[:, j]) else float("nan")
-            row[f"nee_dyn_db[{name}]"] = nee_db(e[:, j], dyn_ref[:, j]) if np.any(dyn_ref[:, j]) else float("nan")
+            row[f"nee_db[{name}]"] = _db(float(e2[j]), float(d2[j]))
+            row[f"nee_dyn_db[{name}]"] = _db(float(e2[j]), float(dyn2[j]))
         row[f"max_abs_error[{name}]"] = float(np.max(np.abs(e[:, j])))
         row[f"rms_error[{name}]"] = float(np.sqrt(np.mean(e[:, j] ** 2)))
     for j, name in enumerate(inputs):
@@ -243,9 +250,11 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     mask = None
     if slices:
         mask = slice_mask(k, rig.step_size, slices, taper_s=slice_taper_s, start_time=rig.start_time)[:, None]
-    dyn_ref = target - target.mean(axis=0)
-    if not np.any(dyn_ref):
-        dyn_ref = target
+    d2 = np.sum(target * target, axis=0)
+    dyn2 = np.sum((target - target.mean(axis=0)) ** 2, axis=0)   # without keeping a (K, P) copy
+    if not np.any(dyn2 > 0):
+        dyn2 = d2
+    energies = (d2, dyn2)
     weights = np.ones(p) if channel_weights is None else np.asarray(channel_weights, dtype=np.float64).reshape(-1)
     if weights.shape != (p,) or np.any(weights < 0) or not np.any(weights > 0):
         raise ValueError(f"channel_weights must be {p} non-negative numbers (one per output {list(rig.outputs)}), "
@@ -303,10 +312,10 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
             raise DfidAborted(f"the rig failed at iteration {it}: {exc}; the best drive so far "
                               f"(iteration {best[1]}, NEE {best[0]:.2f} dB) is in .result", result) from exc
         error = target - response
-        nee = _weighted_nee_db(error, target, weights)
+        nee = _weighted_nee_db(np.sum(error * error, axis=0), d2, weights)
         if best is not None and nee > best[0] + rollback_margin_db:
             event = (event + ";" if event else "") + "rollback"
-        rows.append(_row(it, drive, response, target, dyn_ref, inputs, outputs, step_used,
+        rows.append(_row(it, drive, error, energies, inputs, outputs, step_used,
                          time.perf_counter() - t0, event, weights))
         if keep_responses:
             if keep_dir is None:

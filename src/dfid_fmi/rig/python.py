@@ -78,4 +78,6 @@ class PythonRig(Rig):
                             f"{reason}. The {k + 1} response row(s) up to it are in .partial_response",
                             step=k, time=t, status="error",
                             partial_response=full[: k + 1, self._cols].copy())
+        if np.array_equal(self._cols, np.arange(full.shape[1])):
+            return full
         return np.ascontiguousarray(full[:, self._cols])
