@@ -256,7 +256,10 @@ def load_campaign(path: str | os.PathLike) -> Campaign:
         law = mth["law"]
         if law not in LAWS:
             ck.fail(keys + ("law",), f"unknown law {law!r}; laws: {sorted(LAWS)}")
-        params = set(inspect.signature(LAWS[law].__init__).parameters) - {"self", "design", "inverse"}
+        params = set(inspect.signature(LAWS[law].__init__).parameters) - {"self", "design", "inverse", "narx",
+                                                                           "id_data", "fit_options"}
+        if law == "nonlinear-model":
+            params.add("narx_options")
         for k in mth:
             if k != "law" and k not in params:
                 ck.fail(keys + (k,), f"not an option of {law}; options: {sorted(params)}")
@@ -436,7 +439,7 @@ def _case_task(definition: dict, case_dir: str, model_path: str) -> dict:
                 band = (model.info.get("auto") or {}).get("band_hz") or model.info.get("band_hz")
                 if band:
                     method["band_hz"] = tuple(band)
-            law = make_law(law_name, **method)
+            law = make_law(law_name, rig=rig, model=model, **method)
             st = definition["settings"]
             try:
                 res = run_dfid(rig, target, law, model=model, threshold_db=st["threshold_db"],

@@ -163,10 +163,11 @@ def _cmd_run(args) -> int:
             band = (model.info.get("auto") or {}).get("band_hz") or model.info.get("band_hz")
             if band:
                 kwargs["band_hz"] = tuple(band)
-        law = make_law(args.method, args.step, **kwargs)
+        law = make_law(args.method, args.step, rig=rig, model=model, **kwargs)
         try:
             result = run_dfid(rig, target, law, model=model, threshold_db=args.threshold_db,
-                              max_iter=args.max_iter, slices=slices, log_path=out / "log.csv", progress=True)
+                              max_iter=args.max_iter, slices=slices, log_path=out / "log.csv", progress=True,
+                              threshold_on=args.threshold_on)
             status = "converged" if result.converged else "not converged"
         except DfidAborted as exc:
             result = exc.result
@@ -283,12 +284,17 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--input", action="append", help="input variable, repeatable (default: the FMU's inputs)")
     rp.add_argument("--output", action="append", help="output variable, repeatable (default: the target's columns)")
     rp.add_argument("--target", required=True, help="target CSV: time [s] + one column per output")
-    rp.add_argument("--method", default="pt-fxlms", choices=["pt-fxlms", "inverse-fir", "inverse-frf"])
+    rp.add_argument("--method", default="pt-fxlms",
+                    choices=["pt-fxlms", "inverse-fir", "inverse-frf", "pt-linesearch", "pt-cg", "norm-optimal",
+                             "refit-inverse", "nonlinear-model"],
+                    help="update law (nonlinear-model: offline iteration on a fitted NARX model, the fastest)")
     rp.add_argument("--model", help="LinearModel .npz (default: identify one from the target)")
     rp.add_argument("--identify-method", default="ls", choices=["ls", "lms", "h1"],
                     help="identification method when no --model is given (default ls)")
     rp.add_argument("--step", type=float, help="mu_n for pt-fxlms, beta for the inverse methods (default 1)")
     rp.add_argument("--threshold-db", type=float, default=-40.0, help="stop at this NEE (default -40)")
+    rp.add_argument("--threshold-on", default="nee", choices=["nee", "nee_dyn"],
+                    help="apply the threshold to the paper's NEE or to the one with the target mean removed")
     rp.add_argument("--max-iter", type=int, default=50, help="most iterations after the initial one (default 50)")
     rp.add_argument("--slice", action="append", metavar="T0:T1", help="adapt only in this interval [s], repeatable")
     rp.add_argument("--start", action="append", metavar="NAME=VALUE", help="parameter start value, repeatable")

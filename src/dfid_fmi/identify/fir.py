@@ -214,6 +214,30 @@ def ls_fir(u, y, n_taps: int = 1000, ridge: float = 1e-4):
     return taps
 
 
+def ls_fir_records(records, n_taps: int, ridge: float = 1e-4) -> np.ndarray:
+    """Least-squares SISO FIR fitted jointly to several (drive, response-deviation) records.
+
+    Each record starts from rest; the normal equations are the sums of the records' own
+    correlations (no record runs into the next).
+    """
+    r_uu = np.zeros(n_taps)
+    rhs = None
+    for u, y in records:
+        u = np.asarray(u, dtype=np.float64).reshape(-1)
+        y = np.asarray(y, dtype=np.float64)
+        y = y[:, None] if y.ndim == 1 else y
+        if not np.any(u):
+            continue
+        r_uu += _xcorr(u, u, n_taps)
+        part = np.column_stack([_xcorr(y[:, p], u, n_taps) for p in range(y.shape[1])])
+        rhs = part if rhs is None else rhs + part
+    if rhs is None:
+        raise ValueError("no record with a non-zero drive")
+    col = r_uu.copy()
+    col[0] *= 1.0 + ridge
+    return np.column_stack([linalg.solve_toeplitz(col, rhs[:, p]) for p in range(rhs.shape[1])])
+
+
 def _xcorr(a, b, n_lags):
     """r[l] = Σ_k a[k + l] · b[k] for l = 0 .. n_lags-1 (by FFT)."""
     n = a.shape[0]

@@ -155,6 +155,7 @@ def identify(rig, method: str = "lms", *, excitation=None, band_hz=(0.0, 40.0), 
                             method=method, operating_point=rest, frequencies_hz=f, frf=frf, coherence=coh,
                             learning_curve_db=curve, info=info)
         model.quality["identification"] = nee_db(y - model.predict(u, deviation=True), y)
+        model.data = (u, y + rest)   # the identification record (absolute response), not saved
         if validate and excitation is None:
             u2 = make(seed + 1)
             y2 = _play_excitation(rig, u2, info["rms"])

@@ -104,6 +104,8 @@ class LinearModel:
         self.operating_point = np.asarray(self.operating_point, dtype=np.float64).reshape(taps.shape[1])
         if self.frf is None:
             self.frequencies_hz, self.frf = self.frequency_response()
+        #: (drive, absolute response) of the identification, when this session made the model
+        self.data = None
 
     # ------------------------------------------------------------------ basics
 

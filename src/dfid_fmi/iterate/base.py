@@ -29,6 +29,12 @@ class UpdateLaw(ABC):
     def __init__(self):
         self.scale = 1.0
         self.model: LinearModel | None = None
+        #: time-slice weight (K, 1) in [0, 1] or None; set by the loop before :meth:`setup`.
+        #: Laws may use it inside their own computation (the loop masks their correction anyway).
+        self.mask: np.ndarray | None = None
+
+    def reset_memory(self) -> None:  # noqa: B027 - optional hook
+        """Forget state carried between iterations (called after a rollback)."""
 
     def setup(self, model: LinearModel, target: np.ndarray) -> None:
         """Bind the law to a model and a target (K, P); precompute what it needs."""

@@ -162,7 +162,7 @@ def _row(it, drive, e, energies, inputs, outputs, step, wall, event, weights):
 
 def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_db: float = -40.0,
              max_iter: int = 50, slices=None, slice_taper_s: float = 0.2, rollback_margin_db: float = 1.0,
-             min_scale: float = 1e-3, channel_weights=None, stop_rule: str = "total",
+             min_scale: float = 1e-3, channel_weights=None, stop_rule: str = "total", threshold_on: str = "nee",
              keep_responses: bool = False, keep_dir=None, log_path=None, progress=None) -> DfidResult:
     """Iterate a drive on a rig until the response matches the target.
 
@@ -200,6 +200,9 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
         ``Σe²/Σd²``). Per-channel NEE columns are logged for several outputs.
     stop_rule : {"total", "every"}
         Stop when the weighted total NEE passes the threshold, or only when every channel does.
+    threshold_on : {"nee", "nee_dyn"}
+        Which NEE the threshold applies to: the paper's (target as given) or the stricter one
+        with the target's mean removed from the denominator.
     keep_responses : bool
         Keep every iteration's response and drive in the result (memory: K·(M+P) floats each).
     keep_dir : path, optional
@@ -261,6 +264,9 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
                          f"got {channel_weights}")
     if stop_rule not in ("total", "every"):
         raise ValueError(f"stop_rule must be 'total' or 'every', got {stop_rule!r}")
+    if threshold_on not in ("nee", "nee_dyn"):
+        raise ValueError(f"threshold_on must be 'nee' or 'nee_dyn', got {threshold_on!r}")
+    col = "nee_db" if threshold_on == "nee" else "nee_dyn_db"
     if keep_dir is not None:
         keep_dir = Path(keep_dir)
         keep_dir.mkdir(parents=True, exist_ok=True)
@@ -271,6 +277,7 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
         if abs(model.step_size - rig.step_size) > 1e-12 * rig.step_size:
             raise ValueError(f"the model's step {model.step_size} s differs from the rig's {rig.step_size} s")
     law.scale = 1.0
+    law.mask = mask
     law.setup(model, target)
     if progress is None:
         progress = sys.stderr.isatty()
@@ -286,8 +293,8 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
 
     def passed(r):
         if stop_rule == "every" and len(outputs) > 1:
-            return all(r[f"nee_db[{n}]"] <= threshold_db for n, w in zip(outputs, weights) if w > 0)
-        return r["nee_db"] <= threshold_db
+            return all(r[f"{col}[{n}]"] <= threshold_db for n, w in zip(outputs, weights) if w > 0)
+        return r[col] <= threshold_db
 
     def make_result(last_drive):
         bn, bi, bd, br = best
@@ -346,6 +353,7 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
                 break
             drive, response = best[2].copy(), best[3]
             error = target - response
+            law.reset_memory()
             event = f"step halved to x{law.scale:g}"
         delta = law.correction(drive, error)
         if not np.all(np.isfinite(delta)):

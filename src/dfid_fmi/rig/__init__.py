@@ -2,7 +2,8 @@
 
 from .base import Rig
 from .fmu import FmuRig, read_fmu_description
+from .noisy import NoisyRig
 from .python import PythonRig
 from .python_plants import PythonPlant
 
-__all__ = ["Rig", "FmuRig", "PythonRig", "PythonPlant", "read_fmu_description"]
+__all__ = ["Rig", "FmuRig", "PythonRig", "PythonPlant", "NoisyRig", "read_fmu_description"]

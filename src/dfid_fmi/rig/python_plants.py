@@ -181,3 +181,65 @@ def linear_plant(a, b, c, d=None, *, step_size: float = 0.001, inputs=None, outp
 
     return PythonPlant(name=name, inputs=inputs, outputs=outputs, parameters={}, default_step_size=step_size,
                        kernel=kernel, failures={2: f"this plant was discretized at {step_size} s only"})
+
+
+# --------------------------------------------------------------------------- bump-stop suspension
+# Not a polynomial: a linear spring plus a smooth bump stop that engages in compression. Used to
+# check that black-box methods are not relying on the cubic spring being exactly polynomial.
+
+@numba.njit(cache=True, inline="always")
+def _bump_acc(F, y, v, m, b, k, kb, yb, w, F_static):
+    x = (yb - y) / w
+    soft = x + np.log1p(np.exp(-x)) if x > 0 else np.log1p(np.exp(x))   # softplus, overflow-safe
+    fs = k * y - kb * w * soft
+    return (F_static + F - b * v - fs) / m
+
+
+@numba.njit(cache=True)
+def _bump_kernel(drive, params, out, h):
+    m, b, k, kb, yb, w, y_start, n_sub = params[0], params[1], params[2], params[3], params[4], params[5], \
+        params[6], int(params[7])
+    x0 = (yb - y_start) / w
+    F_static = k * y_start - kb * w * (x0 + np.log1p(np.exp(-x0)) if x0 > 0 else np.log1p(np.exp(x0)))
+    y = y_start
+    v = 0.0
+    dt = h / n_sub
+    n_rows = drive.shape[0]
+    for kk in range(n_rows):
+        F = drive[kk, 0]
+        out[kk, 0] = y
+        if kk == n_rows - 1:
+            break
+        yy = y
+        vv = v
+        for _ in range(n_sub):
+            k1y = vv
+            k1v = _bump_acc(F, yy, vv, m, b, k, kb, yb, w, F_static)
+            k2y = vv + 0.5 * dt * k1v
+            k2v = _bump_acc(F, yy + 0.5 * dt * k1y, k2y, m, b, k, kb, yb, w, F_static)
+            k3y = vv + 0.5 * dt * k2v
+            k3v = _bump_acc(F, yy + 0.5 * dt * k2y, k3y, m, b, k, kb, yb, w, F_static)
+            k4y = vv + dt * k3v
+            k4v = _bump_acc(F, yy + dt * k3y, k4y, m, b, k, kb, yb, w, F_static)
+            yy = yy + dt / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
+            vv = vv + dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        if not (np.isfinite(yy) and np.isfinite(vv)):
+            return 1, kk
+        y = yy
+        v = vv
+    return 0, n_rows
+
+
+BUMP_STOP = PythonPlant(
+    name="bump-stop",
+    inputs=("F",),
+    outputs=("y",),
+    parameters={"m": ("Real", 200.0), "b": ("Real", 3000.0), "k": ("Real", 6.5e4), "kb": ("Real", 6.0e5),
+                "yb": ("Real", -0.07), "w": ("Real", 0.004), "y_start": ("Real", -0.05), "nSubSteps": ("Integer", 2)},
+    default_step_size=0.001,
+    kernel=_bump_kernel,
+    units={"F": "N", "y": "m"},
+    failures={1: "the state became non-finite (the drive is too large for the plant)"},
+)
+
+PLANTS["bump-stop"] = BUMP_STOP

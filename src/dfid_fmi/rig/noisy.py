@@ -1,0 +1,50 @@
+"""Measurement noise: a rig wrapper that adds seeded sensor noise to every response."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Rig
+
+__all__ = ["NoisyRig"]
+
+
+class NoisyRig(Rig):
+    """Wraps a rig and adds white Gaussian sensor noise to each response.
+
+    Parameters
+    ----------
+    rig : Rig
+        The noise-free rig.
+    snr_db : float
+        Noise level relative to the response: the noise RMS of each channel is
+        ``10^(−snr_db/20)`` × ``reference_rms`` (e.g. 40 → 1 %).
+    reference_rms : sequence of float, optional
+        Per-channel RMS the level refers to (output units). Default: the RMS of the dynamic part
+        (mean removed) of the first response played, fixed from then on.
+    seed : int
+        The noise of play number n is drawn from ``default_rng([seed, n])``: reproducible, and
+        different for every test, like a real sensor.
+    """
+
+    def __init__(self, rig: Rig, snr_db: float = 40.0, reference_rms=None, seed: int = 0):
+        self.rig = rig
+        self.inputs, self.outputs = rig.inputs, rig.outputs
+        self.step_size, self.start_time = rig.step_size, rig.start_time
+        self.snr_db = float(snr_db)
+        self.seed = int(seed)
+        self.plays = 0
+        self.reference_rms = None if reference_rms is None else np.asarray(reference_rms, dtype=np.float64)
+
+    def _play(self, drive):
+        clean = self.rig._play(drive)
+        if self.reference_rms is None:
+            dyn = clean - clean.mean(axis=0)
+            self.reference_rms = np.sqrt(np.mean(dyn * dyn, axis=0))
+        sigma = self.reference_rms * 10.0 ** (-self.snr_db / 20.0)
+        rng = np.random.default_rng([self.seed, self.plays])
+        self.plays += 1
+        return clean + rng.standard_normal(clean.shape) * sigma
+
+    def close(self):
+        self.rig.close()
