@@ -101,6 +101,14 @@ def test_local_pool_campaign_and_report(tmp_path):
     assert "data:image/png;base64," in text and "Iterations to threshold" in text and "nonlinear--t--pt" in text
 
 
+def test_campaign_with_the_nonlinear_model_law(tmp_path):
+    text = SMALL.replace('[methods.frf]\nlaw = "inverse-frf"\nstep = 0.8',
+                         '[methods.frf]\nlaw = "nonlinear-model"\nnarx_options = { degree = 3 }')
+    df = run_campaign(_write(tmp_path, text + '\n[grid]\nplants = ["nonlinear"]\nmethods = ["frf"]\n'),
+                      tmp_path / "nm", workers=1, progress=False)
+    assert len(df) == 1 and df.iloc[0]["status"] == "converged" and df.iloc[0]["iterations_to_threshold"] <= 2
+
+
 def test_failed_case_is_recorded_and_others_go_on(tmp_path):
     bad = SMALL + '\n[plants.broken]\nfmu = "suspension"\noutputs = ["nope"]\n'
     out = tmp_path / "out"

@@ -18,7 +18,8 @@ def target_csv(tmp_path_factory):
     return write_timeseries_csv(folder / "target.csv", np.arange(len(d)) * 0.001, d, ["y"])
 
 
-@pytest.mark.parametrize("method", ["pt-fxlms", "inverse-fir", "inverse-frf"])
+@pytest.mark.parametrize("method", ["pt-fxlms", "inverse-fir", "inverse-frf", "norm-optimal", "refit-inverse",
+                                    "nonlinear-model"])
 def test_run_round_trip(method, target_csv, tmp_path, capsys):
     out = tmp_path / method
     rc = main(["run", "--fmu", "suspension", "--input", "F", "--output", "y", "--target", str(target_csv),

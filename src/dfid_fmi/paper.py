@@ -90,7 +90,8 @@ def run_paper(out_dir, *, quick: bool = False, progress: bool = True, fmu_path=N
 
     from .fmus import bundled_fmu
     from .identify import identify
-    from .iterate import InverseFIR, InverseFRF, PTFxLMS, design_inverse_fir, run_dfid
+    from .identify.narx import narx_for_rig
+    from .iterate import InverseFIR, InverseFRF, NonlinearModelIteration, PTFxLMS, design_inverse_fir, run_dfid
     from .rig import FmuRig
     from .studies import model_quality_study
     from .targets import PRESETS, band_energy_shares, blend_intervals, preset_target
@@ -125,11 +126,13 @@ def run_paper(out_dir, *, quick: bool = False, progress: bool = True, fmu_path=N
             inv_ls = design_inverse_fir(model.siso_taps, 5000, 1000, "ls")
             inv_lms = design_inverse_fir(model.siso_taps, 5000, 1000, "lms",
                                          **(dict(n_noise=20_000, epochs=5) if quick else {}))
+            narx = narx_for_rig(rig, model)
+            _say(progress, f"  NARX model NEE {narx.info['nee_db']:.1f} dB on the identification record")
 
             def laws():
                 return [("pt-fxlms", PTFxLMS(1.0)), ("inverse-fir", InverseFIR(1.0, inverse=inv_ls)),
                         ("inverse-fir (LMS inverse)", InverseFIR(1.0, method="lms", inverse=inv_lms)),
-                        ("inverse-frf", InverseFRF(1.0))]
+                        ("inverse-frf", InverseFRF(1.0)), ("nonlinear-model", NonlinearModelIteration(narx))]
 
             for preset, target in targets.items():
                 for method, law in laws():
@@ -385,6 +388,12 @@ def _write_report(out, table, results_md, shares, fig5, models, figs, st, quick,
         "* **Target**: synthetic (ISO 8608 road through a quarter car plus braking/cornering/aero body motion, "
         "low-passed); the paper's spectrum is described only qualitatively, so iteration counts are not comparable "
         "one to one.",
+        f"* **Beyond the paper** — `nonlinear-model` (offline iteration on a polynomial NARX model fitted to the "
+        f"identification record, then residual correction): case 1 nonlinear paper-like "
+        f"{cell('1', 'nonlinear', pl, 'nonlinear-model')}, broadband {cell('1', 'nonlinear', 'broadband', 'nonlinear-model')}. "
+        "The bundled plant's cubic spring is exactly representable by a degree-3 polynomial NARX (−110 dB fit), "
+        "which is why one test suffices here; on a bump-stop plant that is not polynomial it needs 3–4 "
+        "(`benchmarks/bench_convergence.py`).",
         "* **Case 3 zeroing** sets the target's *dynamic* part to zero (the target returns to the ride height "
         "y_B = −0.05 m) over the intervals; zeroing an absolute displacement to 0 m would be a 5 cm step.",
         "* **Locality (cases 2 and 3)**: the columns 'NEE outside intervals before/after' show how much each method "

@@ -20,8 +20,10 @@ class NoisyRig(Rig):
         Noise level relative to the response: the noise RMS of each channel is
         ``10^(−snr_db/20)`` × ``reference_rms`` (e.g. 40 → 1 %).
     reference_rms : sequence of float, optional
-        Per-channel RMS the level refers to (output units). Default: the RMS of the dynamic part
-        (mean removed) of the first response played, fixed from then on.
+        Per-channel RMS the level refers to (output units), e.g. the target's dynamic RMS.
+        Default: the RMS of the dynamic part (mean removed) of the first response played that
+        has one (a zero drive at the operating point has none), fixed from then on; until then
+        the noise is 0.
     seed : int
         The noise of play number n is drawn from ``default_rng([seed, n])``: reproducible, and
         different for every test, like a real sensor.
@@ -38,10 +40,13 @@ class NoisyRig(Rig):
 
     def _play(self, drive):
         clean = self.rig._play(drive)
-        if self.reference_rms is None:
+        ref = self.reference_rms
+        if ref is None:
             dyn = clean - clean.mean(axis=0)
-            self.reference_rms = np.sqrt(np.mean(dyn * dyn, axis=0))
-        sigma = self.reference_rms * 10.0 ** (-self.snr_db / 20.0)
+            ref = np.sqrt(np.mean(dyn * dyn, axis=0))
+            if np.any(ref > 0):
+                self.reference_rms = ref
+        sigma = ref * 10.0 ** (-self.snr_db / 20.0)
         rng = np.random.default_rng([self.seed, self.plays])
         self.plays += 1
         return clean + rng.standard_normal(clean.shape) * sigma
