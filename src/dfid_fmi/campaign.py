@@ -10,7 +10,8 @@ File format (see ``examples/campaign_paper.toml``)::
 
     [campaign]            name, threshold_db (-40), max_iter (50), slices ([[t0, t1], ...])
     [plants.NAME]         fmu (path relative to the file, or a bundled name), inputs, outputs,
-                          start = {param = value}, identification = {...} (overrides)
+                          start = {param = value}, identification = {...} (overrides),
+                          limits = {amplitude = {F = 3000}, rate = {F = 2e5}, rms = ...}
     [targets.NAME]        preset = "paper-like" | "broadband" (+ seed, duration_s, options = {...});
                           a plant with P outputs gets P independent signals (seeds seed .. seed+P-1)
                           or csv = "file.csv" (+ resample)
@@ -215,7 +216,7 @@ def load_campaign(path: str | os.PathLike) -> Campaign:
     plants = {}
     for name, p in data["plants"].items():
         keys = ("plants", name)
-        ck.table(p, keys, {"fmu", "inputs", "outputs", "start", "identification"}, required=("fmu",))
+        ck.table(p, keys, {"fmu", "inputs", "outputs", "start", "identification", "limits"}, required=("fmu",))
         ck.typed(p["fmu"], keys + ("fmu",), str, "a path or a bundled model name")
         entry = {"fmu": p["fmu"]}
         for k in ("inputs", "outputs"):
@@ -228,6 +229,14 @@ def load_campaign(path: str | os.PathLike) -> Campaign:
             ck.typed(p["start"], keys + ("start",), dict, "a table of parameter = value")
             entry["start"] = dict(p["start"])
         entry["identification"] = _check_identification(ck, p.get("identification", {}), keys + ("identification",))
+        if "limits" in p:
+            lim = p["limits"]
+            ck.table(lim, keys + ("limits",), {"amplitude", "rate", "rms"})
+            for k, v in lim.items():
+                vals = v.values() if isinstance(v, dict) else [v]
+                if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in vals):
+                    ck.fail(keys + ("limits", k), "must be a positive number or a table {input = number}")
+            entry["limits"] = dict(lim)
         plants[name] = entry
 
     targets = {}
@@ -374,7 +383,7 @@ def _open_rig(plant: dict):
     from .rig import FmuRig
 
     return FmuRig(plant["fmu"], inputs=plant.get("inputs"), outputs=plant.get("outputs"),
-                  start_values=plant.get("start"))
+                  start_values=plant.get("start"))  # limits are applied by the loop, not the rig
 
 
 def _make_target(target: dict, rig):
@@ -442,8 +451,12 @@ def _case_task(definition: dict, case_dir: str, model_path: str) -> dict:
             law = make_law(law_name, rig=rig, model=model, **method)
             st = definition["settings"]
             try:
+                from .iterate import DriveLimits
+
+                lim = definition["plant"].get("limits")
                 res = run_dfid(rig, target, law, model=model, threshold_db=st["threshold_db"],
                                max_iter=st["max_iter"], slices=st["slices"] or None,
+                               limits=DriveLimits(**lim) if lim else None,
                                log_path=folder / "log.csv", progress=False)
                 summary["status"] = "converged" if res.converged else "not converged"
             except DfidAborted as exc:
@@ -454,6 +467,9 @@ def _case_task(definition: dict, case_dir: str, model_path: str) -> dict:
         from .io import write_timeseries_csv
 
         write_timeseries_csv(folder / "target.csv", res.time, res.target, res.outputs)
+        events = [e for e in res.log["event"].fillna("") if "unreachable" in e or "stalled" in e]
+        if events:
+            summary["status"] += "; " + events[-1].split(";")[-1]
         summary.update(iterations_to_threshold=res.iterations_to_threshold, final_nee_db=res.final_nee_db,
                        final_nee_dyn_db=float(res.log["nee_dyn_db"].iloc[res.best_iteration]),
                        iterations_played=int(len(res.log) - 1), best_iteration=res.best_iteration,

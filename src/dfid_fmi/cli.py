@@ -53,6 +53,32 @@ def _parse_start(items) -> dict:
     return out
 
 
+def _parse_named(items, flag):
+    """NAME=VALUE items -> {name: float} (None when none given)."""
+    if not items:
+        return None
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ValueError(f"{flag} takes INPUT=VALUE, got {item!r}")
+        name, value = item.split("=", 1)
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ValueError(f"{flag} {item!r}: {value!r} is not a number") from None
+    return out
+
+
+def _cmd_convert(args) -> int:
+    from .io import read_timeseries, write_timeseries
+
+    t, data, names = read_timeseries(args.input)
+    path = write_timeseries(args.output, t, data, names, datatype="int16" if args.int16 else "float")
+    print(f"{args.input} -> {path}: {len(names)} channel(s) {list(names)}, {len(t)} samples, step "
+          f"{(t[1] - t[0]) if len(t) > 1 else 0:g} s")
+    return 0
+
+
 def _parse_band(text: str):
     try:
         lo, hi = (float(x) for x in text.split(":"))
@@ -124,6 +150,10 @@ def _target_columns(path):
     import pandas as pd
 
     from .io import TimeSeriesError
+    from .rpc import RPC_SUFFIXES, read_rpc
+
+    if str(path).lower().endswith(RPC_SUFFIXES):
+        return list(read_rpc(path)[2])
 
     try:
         cols = [str(c).strip() for c in pd.read_csv(path, nrows=0).columns]
@@ -145,14 +175,29 @@ def _cmd_run(args) -> int:
     from .rig import FmuRig
     from .targets import load_target_csv
 
+    import numpy as np
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     fmu = _resolve_fmu(args.fmu)
+    from .rig.fmu import read_fmu_description
+
+    fmu_units = {v.name: (v.unit or "") for v in read_fmu_description(fmu).modelVariables}
     outputs = args.output or _target_columns(args.target)
     slices = [parse_slice(s) for s in args.slice or []]
     t_start = time.perf_counter()
-    with FmuRig(fmu, inputs=args.input or None, outputs=outputs, start_values=_parse_start(args.start)) as rig:
-        t, target = load_target_csv(args.target, rig.outputs, rig.step_size, resample=args.resample)
+    from .iterate import DriveLimits
+    from .rig import NoisyRig
+
+    limits = DriveLimits(amplitude=_parse_named(args.limit_amplitude, "--limit-amplitude"),
+                         rate=_parse_named(args.limit_rate, "--limit-rate"),
+                         rms=_parse_named(args.limit_rms, "--limit-rms"))
+    with FmuRig(fmu, inputs=args.input or None, outputs=outputs, start_values=_parse_start(args.start)) as fmu_rig:
+        t, target = load_target_csv(args.target, fmu_rig.outputs, fmu_rig.step_size, resample=args.resample)
+        rig = fmu_rig
+        if args.noise_db is not None:
+            ref = np.sqrt(np.mean((target - target.mean(axis=0)) ** 2, axis=0))
+            rig = NoisyRig(fmu_rig, snr_db=args.noise_db, reference_rms=ref, seed=args.noise_seed)
         if args.model:
             model = LinearModel.load(args.model)
         else:
@@ -165,14 +210,25 @@ def _cmd_run(args) -> int:
                 kwargs["band_hz"] = tuple(band)
         law = make_law(args.method, args.step, rig=rig, model=model, **kwargs)
         try:
+            band = None if args.damage_band is None else tuple(float(v) for v in args.damage_band.split(":"))
             result = run_dfid(rig, target, law, model=model, threshold_db=args.threshold_db,
                               max_iter=args.max_iter, slices=slices, log_path=out / "log.csv", progress=True,
-                              threshold_on=args.threshold_on)
+                              threshold_on=args.threshold_on, limits=limits if limits.active() else None,
+                              damage_exponent=args.damage_exponent, damage_band=band, patience=args.patience)
             status = "converged" if result.converged else "not converged"
         except DfidAborted as exc:
             result = exc.result
             status = f"aborted: {exc}"
     result.save(out)
+    if args.drive_format in ("drv", "drv-int16"):
+        from .rpc import write_rpc
+
+        units = [fmu_units.get(n, "") for n in result.inputs]
+        write_rpc(out / "drive.drv", result.time, result.drive, result.inputs, units,
+                  datatype="int16" if args.drive_format == "drv-int16" else "float")
+    events = [e for e in result.log["event"].fillna("") if "unreachable" in e or "stalled" in e]
+    if events:
+        status = f"{status}; {events[-1].split(';')[-1]}"
     summary = {"status": status, "method": args.method, "law": result.law, "fmu": str(fmu),
                "inputs": list(result.inputs), "outputs": list(result.outputs),
                "iterations_played": int(len(result.log) - 1),
@@ -283,7 +339,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--fmu", required=True, help="FMU path, or a bundled model name (suspension)")
     rp.add_argument("--input", action="append", help="input variable, repeatable (default: the FMU's inputs)")
     rp.add_argument("--output", action="append", help="output variable, repeatable (default: the target's columns)")
-    rp.add_argument("--target", required=True, help="target CSV: time [s] + one column per output")
+    rp.add_argument("--target", required=True, help="target CSV (time [s] + one column per output) or RPC III .rsp")
     rp.add_argument("--method", default="pt-fxlms",
                     choices=["pt-fxlms", "inverse-fir", "inverse-frf", "pt-linesearch", "pt-cg", "norm-optimal",
                              "refit-inverse", "nonlinear-model"],
@@ -299,8 +355,24 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--slice", action="append", metavar="T0:T1", help="adapt only in this interval [s], repeatable")
     rp.add_argument("--start", action="append", metavar="NAME=VALUE", help="parameter start value, repeatable")
     rp.add_argument("--resample", action="store_true", help="interpolate a target at another step onto the rig's")
+    rp.add_argument("--limit-amplitude", action="append", metavar="INPUT=MAX", help="largest |drive| (input units)")
+    rp.add_argument("--limit-rate", action="append", metavar="INPUT=MAX", help="largest |d drive/dt| (units/s)")
+    rp.add_argument("--limit-rms", action="append", metavar="INPUT=MAX", help="largest drive RMS (input units)")
+    rp.add_argument("--noise-db", type=float, help="add seeded sensor noise at this SNR (dB re the target's RMS)")
+    rp.add_argument("--noise-seed", type=int, default=0)
+    rp.add_argument("--damage-exponent", type=float, default=5.0, help="Basquin exponent of the pseudo-damage (5)")
+    rp.add_argument("--damage-band", metavar="A:B", help="also accept when every damage ratio is in [A, B]")
+    rp.add_argument("--patience", type=int, help="stop after this many iterations without 0.1 dB improvement")
+    rp.add_argument("--drive-format", default="csv", choices=["csv", "drv", "drv-int16"],
+                    help="also write the drive as an RPC III .drv file (32-bit float or int16)")
     rp.add_argument("--out", required=True, help="output folder")
     rp.set_defaults(func=_cmd_run)
+
+    cv = sub.add_parser("convert", help="convert a time history between CSV and RPC III (.rsp/.drv/.tim)")
+    cv.add_argument("input", help="CSV or RPC III file")
+    cv.add_argument("output", help="CSV or RPC III file (by suffix)")
+    cv.add_argument("--int16", action="store_true", help="RPC III as 16-bit integers (full scale per channel)")
+    cv.set_defaults(func=_cmd_convert)
 
     pp = sub.add_parser("paper", help="re-measure the paper's case studies and write a report")
     pp.add_argument("--out", default="results/paper", help="output folder (default results/paper)")

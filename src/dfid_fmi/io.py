@@ -10,7 +10,7 @@ import numpy as np
 
 from .errors import DfidError
 
-__all__ = ["TimeSeriesError", "read_timeseries_csv", "write_timeseries_csv"]
+__all__ = ["TimeSeriesError", "read_timeseries_csv", "write_timeseries_csv", "read_timeseries", "write_timeseries"]
 
 
 class TimeSeriesError(DfidError, ValueError):
@@ -107,3 +107,22 @@ def write_timeseries_csv(path: str | os.PathLike, time, data, names: Sequence[st
     df.to_csv(tmp, index=False, float_format="%.17g")
     os.replace(tmp, path)
     return path
+
+
+def read_timeseries(path, channels=None, step_size=None):
+    """CSV or RPC III (.rsp/.drv/.tim/.rpc), by suffix: returns ``(time, data, names)``."""
+    from .rpc import RPC_SUFFIXES, read_rpc
+
+    if Path(path).suffix.lower() in RPC_SUFFIXES:
+        t, d, names, _ = read_rpc(path, channels=channels, step_size=step_size)
+        return t, d, names
+    return read_timeseries_csv(path, channels=channels, step_size=step_size)
+
+
+def write_timeseries(path, time, data, names, units=None, datatype: str = "float"):
+    """CSV or RPC III by suffix (``datatype`` "float" or "int16" applies to RPC III)."""
+    from .rpc import RPC_SUFFIXES, write_rpc
+
+    if Path(path).suffix.lower() in RPC_SUFFIXES:
+        return write_rpc(path, time, data, names, units, datatype=datatype)
+    return write_timeseries_csv(path, time, data, names)

@@ -53,7 +53,8 @@ def filtered_noise_target(duration_s: float = 25.0, step_size_s: float = 0.001, 
 
 
 def load_target_csv(path, channels, step_size=None, resample: bool = False):
-    """Read a target CSV (``time`` + one column per output) onto the rig's time grid.
+    """Read a target CSV (``time`` + one column per output) or RPC III file (.rsp/.tim) onto the
+    rig's time grid.
 
     With ``resample=True`` a file at another (uniform) step is linearly interpolated onto
     ``step_size``; otherwise a step mismatch is an error.
@@ -62,9 +63,9 @@ def load_target_csv(path, channels, step_size=None, resample: bool = False):
     -------
     time : ndarray (K,), data : ndarray (K, P)
     """
-    from .io import TimeSeriesError, read_timeseries_csv
+    from .io import TimeSeriesError, read_timeseries
 
-    t, data, _ = read_timeseries_csv(path, channels=channels, step_size=None if resample else step_size)
+    t, data, _ = read_timeseries(path, channels=channels, step_size=None if resample else step_size)
     if resample and step_size is not None:
         h = float(np.median(np.diff(t)))
         if abs(h - step_size) > 1e-9 * step_size:

@@ -3,6 +3,7 @@
 from .base import UpdateLaw
 from .inverse_fir import InverseFIR, design_inverse_fir
 from .inverse_frf import InverseFRF
+from .limits import DriveLimits
 from .loop import DfidAborted, DfidResult, run_dfid
 from .model_iteration import NonlinearModelIteration
 from .norm_optimal import ConjugateGradientPT, LineSearchPT, NormOptimalILC
@@ -44,6 +45,6 @@ def make_law(method: str, step: float | None = None, *, rig=None, model=None, **
 
 __all__ = ["UpdateLaw", "PTFxLMS", "InverseFIR", "InverseFRF", "run_dfid", "DfidResult", "DfidAborted",
            "LineSearchPT", "ConjugateGradientPT", "NormOptimalILC", "RefitInverse", "NonlinearModelIteration",
-           "NEEDS_DATA",
+           "NEEDS_DATA", "DriveLimits",
            "design_inverse_fir", "max_gain_squared", "pt_fxlms_batch", "pt_fxlms_per_sample",
            "slice_mask", "parse_slice", "LAWS", "make_law"]

@@ -138,10 +138,12 @@ def _weighted_nee_db(e_energy, ref_energy, weights) -> float:
     return _db(float(np.sum(weights * e_energy)), float(np.sum(weights * ref_energy)))
 
 
-def _row(it, drive, e, energies, inputs, outputs, step, wall, event, weights):
+def _row(it, drive, e, energies, inputs, outputs, step, wall, event, weights, response=None, damage=None,
+         clipped=None):
     """A log row; ``energies`` = (Σd², Σ(d − mean d)²) per channel, ``e`` = d − y."""
     d2, dyn2 = energies
     e2 = np.sum(e * e, axis=0)
+    k = e.shape[0]
     row = {"iteration": it, "nee_db": _weighted_nee_db(e2, d2, weights),
            "nee_dyn_db": _weighted_nee_db(e2, dyn2, weights)}
     multi = len(outputs) > 1
@@ -151,9 +153,20 @@ def _row(it, drive, e, energies, inputs, outputs, step, wall, event, weights):
             row[f"nee_dyn_db[{name}]"] = _db(float(e2[j]), float(dyn2[j]))
         row[f"max_abs_error[{name}]"] = float(np.max(np.abs(e[:, j])))
         row[f"rms_error[{name}]"] = float(np.sqrt(np.mean(e[:, j] ** 2)))
+        row[f"rms_error_pct[{name}]"] = (100.0 * float(np.sqrt(e2[j] / dyn2[j])) if dyn2[j] > 0
+                                         else float("nan"))
+        if damage is not None:
+            exponent, target_damage = damage
+            from ..metrics import pseudo_damage
+
+            row[f"damage_ratio[{name}]"] = (pseudo_damage(response[:, j], exponent) / target_damage[j]
+                                            if target_damage[j] > 0 else float("nan"))
     for j, name in enumerate(inputs):
         row[f"drive_rms[{name}]"] = float(np.sqrt(np.mean(drive[:, j] ** 2)))
         row[f"drive_peak[{name}]"] = float(np.max(np.abs(drive[:, j])))
+        if clipped is not None:
+            row[f"clipped[{name}]"] = float(clipped[0][j])       # fraction of samples the limits changed
+            row[f"clip_rms[{name}]"] = float(clipped[1][j])      # RMS of the change (input units)
     row["step"] = step
     row["wall_s"] = wall
     row["event"] = event
@@ -163,7 +176,9 @@ def _row(it, drive, e, energies, inputs, outputs, step, wall, event, weights):
 def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_db: float = -40.0,
              max_iter: int = 50, slices=None, slice_taper_s: float = 0.2, rollback_margin_db: float = 1.0,
              min_scale: float = 1e-3, channel_weights=None, stop_rule: str = "total", threshold_on: str = "nee",
-             keep_responses: bool = False, keep_dir=None, log_path=None, progress=None) -> DfidResult:
+             limits=None, damage_exponent: float | None = 5.0, damage_band=None, patience: int | None = None,
+             min_improvement_db: float = 0.1, keep_responses: bool = False, keep_dir=None, log_path=None,
+             progress=None) -> DfidResult:
     """Iterate a drive on a rig until the response matches the target.
 
     Each iteration is one physical test: play the drive, compute ``e = d − y``, log, stop at the
@@ -203,6 +218,22 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     threshold_on : {"nee", "nee_dyn"}
         Which NEE the threshold applies to: the paper's (target as given) or the stricter one
         with the target's mean removed from the denominator.
+    limits : DriveLimits, optional
+        Actuator authority (amplitude, rate, RMS per input). Every drive is projected onto the
+        limits before it is played; ``clipped[in]`` (fraction of samples changed) and
+        ``clip_rms[in]`` are logged. When the limits bind and the NEE stops improving the run ends
+        with the event ``unreachable within the drive limits``.
+    damage_exponent : float or None
+        Basquin exponent of the per-channel relative pseudo-damage ``damage_ratio[out]``
+        (rainflow counting of response vs target; default 5; None: not computed).
+    damage_band : (float, float), optional
+        Also stop (accept) when every channel's damage ratio lies in this band.
+    patience : int, optional
+        Stop (event ``stalled``) when the best NEE has not improved by ``min_improvement_db`` in
+        this many iterations: a noisy measurement floor ends the run instead of rolling back over
+        and over. Default: 5 when limits are given, else off.
+    min_improvement_db : float
+        See ``patience``.
     keep_responses : bool
         Keep every iteration's response and drive in the result (memory: K·(M+P) floats each).
     keep_dir : path, optional
@@ -270,6 +301,31 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     if keep_dir is not None:
         keep_dir = Path(keep_dir)
         keep_dir.mkdir(parents=True, exist_ok=True)
+    if limits is not None and not limits.active():
+        limits = None
+    if patience is None and limits is not None:
+        patience = 5
+    damage = None
+    if damage_exponent is not None:
+        from ..metrics import pseudo_damage
+
+        damage = (float(damage_exponent), np.array([pseudo_damage(target[:, j], damage_exponent)
+                                                    for j in range(p)]))
+    if damage_band is not None:
+        if damage is None:
+            raise ValueError("damage_band needs damage_exponent")
+        lo, hi = (float(v) for v in damage_band)
+        if not 0 < lo <= 1 <= hi:
+            raise ValueError(f"damage_band must be (a, b) with 0 < a <= 1 <= b, got {damage_band}")
+
+    def project(u):
+        if limits is None:
+            return u, None
+        v = limits.project(u, rig.inputs, rig.step_size)
+        changed = v != u
+        return v, (changed.mean(axis=0), np.sqrt(np.mean((v - u) ** 2, axis=0)))
+
+    drive, clip_info = project(drive)
     if model is not None:
         if tuple(model.inputs) != tuple(rig.inputs) or tuple(model.outputs) != tuple(rig.outputs):
             raise ValueError(f"the model maps {list(model.inputs)} -> {list(model.outputs)} but the rig has "
@@ -292,6 +348,9 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     result_state = {}
 
     def passed(r):
+        if damage_band is not None and all(damage_band[0] <= r[f"damage_ratio[{n}]"] <= damage_band[1]
+                                           for n in outputs):
+            return True
         if stop_rule == "every" and len(outputs) > 1:
             return all(r[f"{col}[{n}]"] <= threshold_db for n, w in zip(outputs, weights) if w > 0)
         return r[col] <= threshold_db
@@ -323,7 +382,7 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
         if best is not None and nee > best[0] + rollback_margin_db:
             event = (event + ";" if event else "") + "rollback"
         rows.append(_row(it, drive, error, energies, inputs, outputs, step_used,
-                         time.perf_counter() - t0, event, weights))
+                         time.perf_counter() - t0, event, weights, response, damage, clip_info))
         if keep_responses:
             if keep_dir is None:
                 responses.append(response.copy())
@@ -344,6 +403,19 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
             _write_log(pd.DataFrame(rows), log_path)
         if passed(rows[-1]) or it >= max_iter:
             break
+        if patience and it >= patience:
+            recent_best = min(r["nee_db"] for r in rows[-patience:])
+            earlier_best = min(r["nee_db"] for r in rows[:-patience])
+            if recent_best > earlier_best - min_improvement_db:
+                binding = clip_info is not None and any(any(r.get(f"clipped[{n}]", 0) > 0 for n in inputs)
+                                                        for r in rows[-patience:])
+                rows[-1]["event"] = (rows[-1]["event"] + ";" if rows[-1]["event"] else "") + (
+                    "unreachable within the drive limits" if binding else "stalled")
+                if progress:
+                    print(f"  stopping: no improvement of {min_improvement_db} dB in {patience} iterations"
+                          + (" while the drive limits bind: the target is not reachable within them" if binding
+                             else " (a noise floor?)"), file=sys.stderr, flush=True)
+                break
         t1 = time.perf_counter()
         event = ""
         if "rollback" in rows[-1]["event"]:
@@ -363,6 +435,7 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
             drive = drive + law.scale * delta
         else:
             drive = np.where(mask > 0, drive + law.scale * (mask * delta), drive)
+        drive, clip_info = project(drive)
         rows[-1]["wall_s"] += time.perf_counter() - t1
         it += 1
     result = make_result(drive)

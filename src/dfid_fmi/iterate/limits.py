@@ -1,0 +1,89 @@
+"""Actuator authority: amplitude, rate (slew) and RMS limits on the drive, applied by projection."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+__all__ = ["DriveLimits"]
+
+
+@numba.njit(cache=True)
+def _rate_limit(u, max_step):
+    out = np.empty_like(u)
+    for j in range(u.shape[1]):
+        prev = 0.0                      # the actuator starts at rest (zero drive)
+        lim = max_step[j]
+        for k in range(u.shape[0]):
+            v = u[k, j]
+            if v > prev + lim:
+                v = prev + lim
+            elif v < prev - lim:
+                v = prev - lim
+            out[k, j] = v
+            prev = v
+    return out
+
+
+def _per_channel(value, names, what):
+    if value is None:
+        return None
+    if isinstance(value, dict):
+        unknown = set(value) - set(names)
+        if unknown:
+            raise ValueError(f"{what} limit for unknown input(s) {sorted(unknown)}; inputs are {list(names)}")
+        arr = np.array([float(value.get(n, np.inf)) for n in names])
+    else:
+        arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (len(names),)).copy()
+    if np.any(~(arr > 0)):
+        raise ValueError(f"{what} limits must be positive, got {value}")
+    return arr
+
+
+@dataclass
+class DriveLimits:
+    """Per-channel limits of the drive.
+
+    Parameters
+    ----------
+    amplitude : float, sequence or {input: value}, optional
+        Largest |u| (input units).
+    rate : float, sequence or {input: value}, optional
+        Largest |du/dt| (input units per second); the rig starts from a zero drive.
+    rms : float, sequence or {input: value}, optional
+        Largest RMS (input units).
+
+    ``project(drive, inputs, step_size)`` returns the nearest drive (clip, then a forward rate
+    limiter, then an RMS scale-down, then a final clip) that satisfies every limit; the loop plays
+    only projected drives.
+    """
+
+    amplitude: object = None
+    rate: object = None
+    rms: object = None
+
+    def active(self) -> bool:
+        return any(v is not None for v in (self.amplitude, self.rate, self.rms))
+
+    def project(self, drive: np.ndarray, inputs, step_size: float) -> np.ndarray:
+        u = np.array(drive, dtype=np.float64, copy=True)
+        amp = _per_channel(self.amplitude, inputs, "amplitude")
+        rate = _per_channel(self.rate, inputs, "rate")
+        rms = _per_channel(self.rms, inputs, "rms")
+        if amp is not None:
+            np.clip(u, -amp, amp, out=u)
+        if rate is not None:
+            u = _rate_limit(np.ascontiguousarray(u), rate * step_size)
+        if rms is not None:
+            level = np.sqrt(np.mean(u * u, axis=0))
+            factor = np.where(level > rms, rms / np.where(level > 0, level, 1.0), 1.0)
+            u *= factor
+        if amp is not None:
+            np.clip(u, -amp, amp, out=u)
+        return u
+
+    def describe(self) -> dict:
+        conv = (lambda v: v if v is None or isinstance(v, dict) else np.atleast_1d(v).tolist())  # noqa: E731
+        return {"amplitude": conv(self.amplitude), "rate": conv(self.rate), "rms": conv(self.rms)}
