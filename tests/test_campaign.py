@@ -109,6 +109,22 @@ def test_campaign_with_the_nonlinear_model_law(tmp_path):
     assert len(df) == 1 and df.iloc[0]["status"] == "converged" and df.iloc[0]["iterations_to_threshold"] <= 2
 
 
+def test_campaign_with_rpc_target_and_drv_output(tmp_path):
+    import numpy as np
+    from dfid_fmi.rpc import read_rpc, write_rpc
+    from dfid_fmi.targets import preset_target
+
+    d = preset_target("paper-like", 3.0, 0.001, seed=2)
+    write_rpc(tmp_path / "t.rsp", np.arange(len(d)) * 0.001, d, ["y"], ["m"])
+    text = SMALL.replace('[targets.t]\npreset = "paper-like"\nduration_s = 3.0\nseed = 1',
+                         '[targets.t]\nfile = "t.rsp"').replace('max_iter = 8', 'max_iter = 8\ndrive_format = "drv"')
+    df = run_campaign(_write(tmp_path, text + '\n[grid]\nplants = ["linear"]\nmethods = ["frf"]\n'),
+                      tmp_path / "rpc", workers=1, progress=False)
+    assert df.iloc[0]["status"] == "converged"
+    _, drv, names, _ = read_rpc(tmp_path / "rpc" / df.iloc[0]["folder"] / "drive.drv")
+    assert names == ("F",) and drv.shape == (3000, 1)
+
+
 def test_failed_case_is_recorded_and_others_go_on(tmp_path):
     bad = SMALL + '\n[plants.broken]\nfmu = "suspension"\noutputs = ["nope"]\n'
     out = tmp_path / "out"

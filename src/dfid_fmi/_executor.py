@@ -136,7 +136,8 @@ class IsolatedProcessExecutor(Executor):
                         try:
                             status, value = w.conn.recv()
                         except (EOFError, OSError):
-                            continue  # the process died: handled through its sentinel
+                            self._crashed(w)       # the pipe closed: the process is gone
+                            continue
                         fut, w.future = w.future, None
                         w.done += 1
                         if status == "ok":
@@ -146,14 +147,20 @@ class IsolatedProcessExecutor(Executor):
                         if w.done >= self.tasks_per_worker:
                             self._retire(w)
                     elif w.proc.sentinel in ready:
-                        w.proc.join()
-                        code = w.proc.exitcode
-                        how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-                        fut, w.future = w.future, None
-                        w.conn.close()
-                        self._workers.remove(w)
-                        if fut is not None:
-                            fut.set_exception(WorkerCrashed(f"the worker process died ({how}) before returning"))
+                        self._crashed(w)
+
+    def _crashed(self, w):
+        w.proc.join(timeout=10)
+        if w.proc.is_alive():
+            w.proc.kill()
+            w.proc.join()
+        code = w.proc.exitcode
+        how = f"signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+        fut, w.future = w.future, None
+        w.conn.close()
+        self._workers.remove(w)
+        if fut is not None:
+            fut.set_exception(WorkerCrashed(f"the worker process died ({how}) before returning"))
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False):
         with self._lock:

@@ -8,13 +8,14 @@ resumes to the same results.
 
 File format (see ``examples/campaign_paper.toml``)::
 
-    [campaign]            name, threshold_db (-40), max_iter (50), slices ([[t0, t1], ...])
+    [campaign]            name, threshold_db (-40), max_iter (50), slices ([[t0, t1], ...]),
+                          drive_format ("csv" | "drv" | "drv-int16": also write cases/<case>/drive.drv)
     [plants.NAME]         fmu (path relative to the file, or a bundled name), inputs, outputs,
                           start = {param = value}, identification = {...} (overrides),
                           limits = {amplitude = {F = 3000}, rate = {F = 2e5}, rms = ...}
     [targets.NAME]        preset = "paper-like" | "broadband" (+ seed, duration_s, options = {...});
                           a plant with P outputs gets P independent signals (seeds seed .. seed+P-1)
-                          or csv = "file.csv" (+ resample)
+                          or file = "target.csv" / "target.rsp" (CSV or RPC III; + resample)
     [identification]      method = "lms" | "ls" | "h1" | "auto", rms, band_hz, duration_s, n_taps,
                           epochs, seed ("auto" derives band, level and taps from the target)
     [methods.NAME]        law = "pt-fxlms" | "inverse-fir" | "inverse-frf", step, other law options
@@ -192,7 +193,7 @@ def load_campaign(path: str | os.PathLike) -> Campaign:
              required=("plants", "targets", "methods"))
     base = path.parent
 
-    settings = {"name": path.stem, "threshold_db": -40.0, "max_iter": 50, "slices": []}
+    settings = {"name": path.stem, "threshold_db": -40.0, "max_iter": 50, "slices": [], "drive_format": "csv"}
     camp = data.get("campaign", {})
     ck.table(camp, ("campaign",), set(settings))
     if "name" in camp:
@@ -205,6 +206,10 @@ def load_campaign(path: str | os.PathLike) -> Campaign:
         if v < 0:
             ck.fail(("campaign", "max_iter"), "must be >= 0")
         settings["max_iter"] = v
+    if "drive_format" in camp:
+        if camp["drive_format"] not in ("csv", "drv", "drv-int16"):
+            ck.fail(("campaign", "drive_format"), "must be 'csv', 'drv' or 'drv-int16'")
+        settings["drive_format"] = camp["drive_format"]
     if "slices" in camp:
         sl = camp["slices"]
         if not isinstance(sl, list) or not all(isinstance(s, list) and len(s) == 2 and s[0] < s[1] for s in sl):
@@ -242,9 +247,13 @@ def load_campaign(path: str | os.PathLike) -> Campaign:
     targets = {}
     for name, t in data["targets"].items():
         keys = ("targets", name)
-        ck.table(t, keys, {"preset", "csv", "seed", "duration_s", "options", "resample"})
+        ck.table(t, keys, {"preset", "csv", "file", "seed", "duration_s", "options", "resample"})
+        if "file" in t:   # a CSV or RPC III (.rsp/.tim) file
+            if "csv" in t:
+                ck.fail(keys, "give one of 'csv' or 'file'")
+            t = {**{k: v for k, v in t.items() if k != "file"}, "csv": t["file"]}
         if ("preset" in t) == ("csv" in t):
-            ck.fail(keys, "give exactly one of 'preset' or 'csv'")
+            ck.fail(keys, "give exactly one of 'preset' or 'file' (CSV or RPC III)")
         if "preset" in t and t["preset"] not in PRESETS:
             ck.fail(keys + ("preset",), f"unknown preset {t['preset']!r}; presets: {sorted(PRESETS)}")
         if "csv" in t:
@@ -464,6 +473,11 @@ def _case_task(definition: dict, case_dir: str, model_path: str) -> dict:
                 summary["status"] = "aborted"
                 summary["error"] = str(exc)
         res.save(folder)
+        if definition["settings"].get("drive_format", "csv") != "csv":
+            from .rpc import write_rpc
+
+            write_rpc(folder / "drive.drv", res.time, res.drive, res.inputs,
+                      datatype="int16" if definition["settings"]["drive_format"] == "drv-int16" else "float")
         from .io import write_timeseries_csv
 
         write_timeseries_csv(folder / "target.csv", res.time, res.target, res.outputs)
