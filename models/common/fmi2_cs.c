@@ -10,6 +10,7 @@
 
 #include "fmi2Functions.h"
 #include "model_api.h"
+#include "saved_state.h"
 
 #ifndef MODEL_GUID
 #error "MODEL_GUID must be defined by the build (it is read from modelDescription.xml)"
@@ -25,12 +26,6 @@ typedef struct {
     char *instanceName;
     fmi2CallbackFunctions functions;
 } Instance;
-
-typedef struct {
-    State state;
-    size_t size;
-    /* followed by the model's state bytes */
-} SavedState;
 
 static void logmsg(Instance *inst, fmi2Status status, const char *category, const char *fmt, ...) {
     char buf[1024];
@@ -253,30 +248,21 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 /* ---------------------------------------------------------------- FMU state */
 
-static size_t saved_size(void) { return sizeof(SavedState) + model_state_size(); }
-
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    SavedState *saved;
+    void *blob;
     REQUIRE_INSTANCE();
     if (!FMUstate) return fmi2Error;
-    saved = (SavedState *)*FMUstate;
-    if (!saved) {
-        saved = (SavedState *)malloc(saved_size());
-        if (!saved) return fail(INST, "%s: out of memory", "fmi2GetFMUstate");
-    }
-    saved->state = INST->state;
-    saved->size = model_state_size();
-    memcpy(saved + 1, INST->model, model_state_size());
-    *FMUstate = saved;
+    blob = saved_capture(*FMUstate, (int)INST->state, INST->model);
+    if (!blob) return fail(INST, "%s: out of memory", "fmi2GetFMUstate");
+    *FMUstate = blob;
     return fmi2OK;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    SavedState *saved = (SavedState *)FMUstate;
+    int st;
     REQUIRE_INSTANCE();
-    if (!saved || saved->size != model_state_size()) return fail(INST, "%s: not a state of this FMU", "fmi2SetFMUstate");
-    memcpy(INST->model, saved + 1, model_state_size());
-    INST->state = saved->state;
+    if (saved_apply(FMUstate, &st, INST->model) != 0) return fail(INST, "%s: not a state of this FMU", "fmi2SetFMUstate");
+    INST->state = (State)st;
     return fmi2OK;
 }
 
@@ -304,17 +290,11 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *FMUstate) {
-    SavedState *saved;
+    void *blob;
     REQUIRE_INSTANCE();
-    if (size != saved_size()) return fail(INST, "%s: bad size", "fmi2DeSerializeFMUstate");
-    saved = (SavedState *)malloc(saved_size());
-    if (!saved) return fail(INST, "%s: out of memory", "fmi2DeSerializeFMUstate");
-    memcpy(saved, serializedState, saved_size());
-    if (saved->size != model_state_size()) {
-        free(saved);
-        return fail(INST, "%s: not a state of this FMU", "fmi2DeSerializeFMUstate");
-    }
-    *FMUstate = saved;
+    blob = saved_from_bytes(serializedState, size);
+    if (!blob) return fail(INST, "%s: not a serialized state of this FMU", "fmi2DeSerializeFMUstate");
+    *FMUstate = blob;
     return fmi2OK;
 }
 

@@ -11,6 +11,7 @@
 
 #include "fmi3Functions.h"
 #include "model_api.h"
+#include "saved_state.h"
 
 #ifndef MODEL_GUID
 #error "MODEL_GUID must be defined by the build (it is read from modelDescription3.xml)"
@@ -27,12 +28,6 @@ typedef struct {
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback logMessage;
 } Instance;
-
-typedef struct {
-    State state;
-    size_t size;
-    /* followed by the model's state bytes */
-} SavedState;
 
 #define INST ((Instance *)instance)
 #define REQUIRE_INSTANCE() do { if (!instance) return fmi3Error; } while (0)
@@ -277,30 +272,21 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
 
 /* ---------------------------------------------------------------- FMU state */
 
-static size_t saved_size(void) { return sizeof(SavedState) + model_state_size(); }
-
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    SavedState *saved;
+    void *blob;
     REQUIRE_INSTANCE();
     if (!FMUState) return fmi3Error;
-    saved = (SavedState *)*FMUState;
-    if (!saved) {
-        saved = (SavedState *)malloc(saved_size());
-        if (!saved) return fail(INST, "%s: out of memory", "fmi3GetFMUState");
-    }
-    saved->state = INST->state;
-    saved->size = model_state_size();
-    memcpy(saved + 1, INST->model, model_state_size());
-    *FMUState = saved;
+    blob = saved_capture(*FMUState, (int)INST->state, INST->model);
+    if (!blob) return fail(INST, "%s: out of memory", "fmi3GetFMUState");
+    *FMUState = blob;
     return fmi3OK;
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    SavedState *saved = (SavedState *)FMUState;
+    int st;
     REQUIRE_INSTANCE();
-    if (!saved || saved->size != model_state_size()) return fail(INST, "%s: not a state of this FMU", "fmi3SetFMUState");
-    memcpy(INST->model, saved + 1, model_state_size());
-    INST->state = saved->state;
+    if (saved_apply(FMUState, &st, INST->model) != 0) return fail(INST, "%s: not a state of this FMU", "fmi3SetFMUState");
+    INST->state = (State)st;
     return fmi3OK;
 }
 
@@ -327,19 +313,12 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, f
     return fmi3OK;
 }
 
-fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
-                                   fmi3FMUState *FMUState) {
-    SavedState *saved;
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size, fmi3FMUState *FMUState) {
+    void *blob;
     REQUIRE_INSTANCE();
-    if (size != saved_size()) return fail(INST, "%s: bad size", "fmi3DeserializeFMUState");
-    saved = (SavedState *)malloc(saved_size());
-    if (!saved) return fail(INST, "%s: out of memory", "fmi3DeserializeFMUState");
-    memcpy(saved, serializedState, saved_size());
-    if (saved->size != model_state_size()) {
-        free(saved);
-        return fail(INST, "%s: not a state of this FMU", "fmi3DeserializeFMUState");
-    }
-    *FMUState = saved;
+    blob = saved_from_bytes(serializedState, size);
+    if (!blob) return fail(INST, "%s: not a serialized state of this FMU", "fmi3DeserializeFMUState");
+    *FMUState = blob;
     return fmi3OK;
 }
 

@@ -252,3 +252,47 @@ def test_copy_of_fmu_is_independent(tmp_path, fmu2_path, random_drive):
     shutil.copy(fmu2_path, copy)
     with FmuRig(fmu2_path, outputs=["y"]) as a, FmuRig(copy, outputs=["y"]) as b:
         np.testing.assert_array_equal(a.play(random_drive), b.play(random_drive))
+
+
+@pytest.mark.parametrize("which", ["fmu2_path", "fmu3_path"])
+def test_serialized_state_round_trip(which, request, random_drive):
+    """Serialize the state mid-run, deserialize it, and continue: the same samples as without."""
+    import fmpy
+    from fmpy import read_model_description
+
+    path = request.getfixturevalue(which)
+    md = read_model_description(str(path))
+    unzip = fmpy.extract(str(path))
+    if md.fmiVersion == "2.0":
+        from fmpy.fmi2 import FMU2Slave as Slave
+    else:
+        from fmpy.fmi3 import FMU3Slave as Slave
+    fmu = Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier)
+    fmu.instantiate()
+    if md.fmiVersion == "2.0":
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        get, set_, save, load, ser, deser = (fmu.getReal, fmu.setReal, fmu.getFMUstate, fmu.setFMUstate,
+                                             fmu.serializeFMUstate, fmu.deSerializeFMUstate)
+    else:
+        fmu.enterInitializationMode(startTime=0.0)
+        get, set_, save, load, ser, deser = (fmu.getFloat64, fmu.setFloat64, fmu.getFMUState, fmu.setFMUState,
+                                             fmu.serializeFMUState, fmu.deserializeFMUState)
+    fmu.exitInitializationMode()
+
+    def run(k0, k1):
+        out = []
+        for k in range(k0, k1):
+            set_([1], [random_drive[k]])
+            out.append(get([2])[0])
+            fmu.doStep(k * 0.001, 0.001)
+        return out
+
+    run(0, 300)
+    blob = ser(save())
+    ref = run(300, 600)
+    load(deser(blob))
+    again = run(300, 600)
+    assert again == ref
+    fmu.terminate()
+    fmu.freeInstance()

@@ -20,34 +20,16 @@ __all__ = ["lms_fir", "ls_fir"]
 
 
 def _check(u, y, n_taps, allow_mimo=False):
+    """Validate a (drive, response) record; a 1-column drive is returned 1-D (the SISO kernels)."""
     u = np.asarray(u, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
-    if u.ndim == 2 and allow_mimo and u.shape[1] > 1:
-        return _check_mimo(u, y, n_taps)
-    if u.ndim == 2:
-        if u.shape[1] != 1:
-            raise ValueError(f"FIR identification here takes one input; got {u.shape[1]} input channels")
+    mimo = u.ndim == 2 and u.shape[1] > 1
+    if mimo and not allow_mimo:
+        raise ValueError(f"FIR identification here takes one input; got {u.shape[1]} input channels")
+    if u.ndim == 2 and not mimo:
         u = u[:, 0]
-    if y.ndim == 1:
-        y = y[:, None]
-    if u.ndim != 1 or y.ndim != 2 or y.shape[0] != u.shape[0]:
-        raise ValueError(f"drive ({u.shape}) and response ({y.shape}) must have the same number of rows")
-    n_taps = int(n_taps)
-    if n_taps < 1:
-        raise ValueError(f"n_taps must be >= 1, got {n_taps}")
-    if n_taps > u.shape[0]:
-        raise ValueError(f"n_taps = {n_taps} is larger than the data ({u.shape[0]} samples): "
-                         "use fewer taps or a longer excitation")
-    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
-        raise ValueError("drive and response must be finite")
-    if not np.any(u):
-        raise ValueError("the drive is all zeros: nothing to identify from")
-    return u, y, n_taps
-
-
-def _check_mimo(u, y, n_taps):
     y = y[:, None] if y.ndim == 1 else y
-    if y.shape[0] != u.shape[0]:
+    if u.ndim not in (1, 2) or y.ndim != 2 or y.shape[0] != u.shape[0]:
         raise ValueError(f"drive ({u.shape}) and response ({y.shape}) must have the same number of rows")
     n_taps = int(n_taps)
     if n_taps < 1:
@@ -57,9 +39,11 @@ def _check_mimo(u, y, n_taps):
                          "use fewer taps or a longer excitation")
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(y))):
         raise ValueError("drive and response must be finite")
-    silent = [j for j in range(u.shape[1]) if not np.any(u[:, j])]
+    u2 = u if mimo else u[:, None]
+    silent = [j for j in range(u2.shape[1]) if not np.any(u2[:, j])]
     if silent:
-        raise ValueError(f"drive channel(s) {silent} are all zeros: every input must be excited")
+        raise ValueError("the drive is all zeros: nothing to identify from" if not mimo else
+                         f"drive channel(s) {silent} are all zeros: every input must be excited")
     return np.ascontiguousarray(u), np.ascontiguousarray(y), n_taps
 
 
