@@ -26,7 +26,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import BuildError, CompilerNotFoundError, FmuLoadError
+from .errors import BuildError, CompilerNotFoundError
 
 __all__ = ["bundled_fmu", "build_fmu", "build_all", "fmu_info", "FmuInfo", "BUNDLED_MODELS"]
 

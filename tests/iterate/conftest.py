@@ -1,4 +1,3 @@
-import numpy as np
 import pytest
 
 from dfid_fmi import PythonRig

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from dfid_fmi import PythonRig
 from dfid_fmi.identify import band_limited_noise
 from dfid_fmi.identify.narx import fit_narx
 from dfid_fmi.iterate import (ConjugateGradientPT, InverseFRF, LineSearchPT, NonlinearModelIteration, NormOptimalILC,

@@ -112,5 +112,5 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float = 60.
             last = exc
             rms = rms * 0.5
             if progress:
-                print(f"identify: the rig failed, retrying at half the level", file=sys.stderr, flush=True)
+                print("identify: the rig failed, retrying at half the level", file=sys.stderr, flush=True)
     raise last

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DfidError, StepError
-from ..metrics import nee_db
 from .base import UpdateLaw
 from .slices import slice_mask
 
@@ -143,7 +142,6 @@ def _row(it, drive, e, energies, inputs, outputs, step, wall, event, weights, re
     """A log row; ``energies`` = (Σd², Σ(d − mean d)²) per channel, ``e`` = d − y."""
     d2, dyn2 = energies
     e2 = np.sum(e * e, axis=0)
-    k = e.shape[0]
     row = {"iteration": it, "nee_db": _weighted_nee_db(e2, d2, weights),
            "nee_dyn_db": _weighted_nee_db(e2, dyn2, weights)}
     multi = len(outputs) > 1
@@ -345,7 +343,6 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     step_used = 0.0
     event = "initial"
     it = 0
-    result_state = {}
 
     def passed(r):
         if damage_band is not None and all(damage_band[0] <= r[f"damage_ratio[{n}]"] <= damage_band[1]
