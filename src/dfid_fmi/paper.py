@@ -248,7 +248,7 @@ def _figures(out, preset, target, runs, st, h):
 
     # figure 7: NEE and max abs error per iteration, all methods
     fig, ax = plt.subplots(1, 2, figsize=(12, 4), constrained_layout=True)
-    for method in ("pt-fxlms", "inverse-fir", "inverse-fir (LMS inverse)", "inverse-frf"):
+    for method in ("pt-fxlms", "inverse-fir", "inverse-fir (LMS inverse)", "inverse-frf", "nonlinear-model"):
         res = runs[("1", "nonlinear", preset, method)]
         ax[0].plot(res.log["iteration"], res.log["nee_db"], "o-", ms=3, label=method)
         ax[1].semilogy(res.log["iteration"], 1e3 * res.log["max_abs_error[y]"], "o-", ms=3, label=method)
