@@ -81,6 +81,8 @@ def main(argv=None):
 
         def law(name):
             extra = {"narx": narx} if name == "nonlinear-model" else {}
+            if name == "inverse-frf":
+                extra["band_hz"] = None   # correct at every frequency, like the other laws here
             return make_law(name, rig=rig, model=model, **extra)
 
         for preset, target in targets.items():

@@ -452,12 +452,7 @@ def _case_task(definition: dict, case_dir: str, model_path: str) -> dict:
         with _open_rig(definition["plant"]) as rig:
             target = _make_target(definition["target"], rig)
             method = dict(definition["method"])
-            law_name = method.pop("law")
-            if law_name == "inverse-frf" and "band_hz" not in method:
-                band = (model.info.get("auto") or {}).get("band_hz") or model.info.get("band_hz")
-                if band:
-                    method["band_hz"] = tuple(band)
-            law = make_law(law_name, rig=rig, model=model, **method)
+            law = make_law(method.pop("law"), rig=rig, model=model, **method)
             st = definition["settings"]
             try:
                 from .iterate import DriveLimits
@@ -481,9 +476,8 @@ def _case_task(definition: dict, case_dir: str, model_path: str) -> dict:
         from .io import write_timeseries_csv
 
         write_timeseries_csv(folder / "target.csv", res.time, res.target, res.outputs)
-        events = [e for e in res.log["event"].fillna("") if "unreachable" in e or "stalled" in e]
-        if events:
-            summary["status"] += "; " + events[-1].split(";")[-1]
+        if res.stop_event:
+            summary["status"] += "; " + res.stop_event
         summary.update(iterations_to_threshold=res.iterations_to_threshold, final_nee_db=res.final_nee_db,
                        final_nee_dyn_db=float(res.log["nee_dyn_db"].iloc[res.best_iteration]),
                        iterations_played=int(len(res.log) - 1), best_iteration=res.best_iteration,

@@ -203,12 +203,7 @@ def _cmd_run(args) -> int:
         else:
             model = model_for_target(rig, target, method=args.identify_method, progress=True)
             model.save(out / "model.npz")
-        kwargs = {}
-        if args.method == "inverse-frf":
-            band = (model.info.get("auto") or {}).get("band_hz") or model.info.get("band_hz")
-            if band:
-                kwargs["band_hz"] = tuple(band)
-        law = make_law(args.method, args.step, rig=rig, model=model, **kwargs)
+        law = make_law(args.method, args.step, rig=rig, model=model)
         try:
             band = None if args.damage_band is None else tuple(float(v) for v in args.damage_band.split(":"))
             result = run_dfid(rig, target, law, model=model, threshold_db=args.threshold_db,
@@ -226,9 +221,8 @@ def _cmd_run(args) -> int:
         units = [fmu_units.get(n, "") for n in result.inputs]
         write_rpc(out / "drive.drv", result.time, result.drive, result.inputs, units,
                   datatype="int16" if args.drive_format == "drv-int16" else "float")
-    events = [e for e in result.log["event"].fillna("") if "unreachable" in e or "stalled" in e]
-    if events:
-        status = f"{status}; {events[-1].split(';')[-1]}"
+    if result.stop_event:
+        status = f"{status}; {result.stop_event}"
     summary = {"status": status, "method": args.method, "law": result.law, "fmu": str(fmu),
                "inputs": list(result.inputs), "outputs": list(result.outputs),
                "iterations_played": int(len(result.log) - 1),

@@ -36,9 +36,12 @@ def model_quality(model: LinearModel, rig, drive) -> float:
     return nee_db(measured - model.predict(drive, deviation=True), measured)
 
 
-def _play_excitation(rig, u, rms):
+def _play_excitation(rig, u, rms, baseline=None):
+    """(response deviation, zero-drive response); the zero-drive test is played only once per length."""
     try:
-        return rig.play(u) - rig.play(np.zeros_like(u))
+        if baseline is None or baseline.shape[0] != u.shape[0]:
+            baseline = rig.play(np.zeros_like(u))
+        return rig.play(u) - baseline, baseline
     except StepError as exc:
         raise ExcitationError(
             f"the identification excitation (rms {rms:g} per input {list(rig.inputs)}) made the rig fail "
@@ -123,7 +126,7 @@ def identify(rig, method: str = "lms", *, excitation=None, band_hz=(0.0, 40.0), 
         if progress:
             print(f"identify: playing {u.shape[0]} samples of excitation (rms {info['rms']})",
                   file=sys.stderr, flush=True)
-        y = _play_excitation(rig, u, info["rms"])
+        y, baseline = _play_excitation(rig, u, info["rms"])
         curve = None
         coh = None
         f = frf = None
@@ -150,7 +153,7 @@ def identify(rig, method: str = "lms", *, excitation=None, band_hz=(0.0, 40.0), 
             info.update(nperseg=int(nperseg), window="hann", noverlap=int(nperseg) // 2)
         if taps.ndim == 2:
             taps = taps[:, :, None]
-        rest = rig.play(np.zeros((1, n_in)))[0]
+        rest = baseline[0]   # the output at rest (row 0 of the zero-drive test)
         model = LinearModel(taps=taps, step_size=h, inputs=rig.inputs, outputs=rig.outputs,
                             method=method, operating_point=rest, frequencies_hz=f, frf=frf, coherence=coh,
                             learning_curve_db=curve, info=info)
@@ -158,7 +161,7 @@ def identify(rig, method: str = "lms", *, excitation=None, band_hz=(0.0, 40.0), 
         model.data = (u, y + rest)   # the identification record (absolute response), not saved
         if validate and excitation is None:
             u2 = make(seed + 1)
-            y2 = _play_excitation(rig, u2, info["rms"])
+            y2, _ = _play_excitation(rig, u2, info["rms"], baseline)
             model.quality["fresh"] = nee_db(y2 - model.predict(u2, deviation=True), y2)
     model.info["wall_s"] = round(time.perf_counter() - t0, 3)
     return model

@@ -25,12 +25,18 @@ def make_law(method: str, step: float | None = None, *, rig=None, model=None, **
     ``refit-inverse`` and ``nonlinear-model`` also need the rig and the LinearModel: their
     identification record (kept in memory, or regenerated and played again) is refitted, and for
     ``nonlinear-model`` a polynomial NARX model is fitted on it (``narx_options`` keyword).
+    Given the model, ``inverse-frf`` corrects only inside the band the model was identified in
+    (unless ``band_hz`` is passed): outside it the model is not measured.
     """
     key = method.lower()
     if key not in LAWS:
         raise ValueError(f"unknown method {method!r}; choose one of {sorted(LAWS)}")
     if step is not None:
         kwargs["step"] = step
+    if key == "inverse-frf" and model is not None and "band_hz" not in kwargs:
+        band = (model.info.get("auto") or {}).get("band_hz") or model.info.get("band_hz")
+        if band:
+            kwargs["band_hz"] = tuple(band)
     if key in NEEDS_DATA:
         if rig is None or model is None:
             raise ValueError(f"the {key} law needs the rig and its LinearModel")

@@ -71,6 +71,15 @@ class DfidResult:
         return self.start_time + self.step_size * np.arange(self.target.shape[0])
 
     @property
+    def stop_event(self) -> str | None:
+        """Why the run ended early, if it did: ``"stalled"`` or ``"unreachable within the drive limits"``."""
+        for e in reversed(self.log["event"].fillna("").tolist()):
+            for part in reversed(e.split(";")):
+                if part in ("stalled", "unreachable within the drive limits"):
+                    return part
+        return None
+
+    @property
     def final_nee_db(self) -> float:
         return float(self.log["nee_db"].iloc[self.best_iteration])
 
@@ -137,11 +146,10 @@ def _weighted_nee_db(e_energy, ref_energy, weights) -> float:
     return _db(float(np.sum(weights * e_energy)), float(np.sum(weights * ref_energy)))
 
 
-def _row(it, drive, e, energies, inputs, outputs, step, wall, event, weights, response=None, damage=None,
+def _row(it, drive, e, e2, energies, inputs, outputs, step, wall, event, weights, response=None, damage=None,
          clipped=None):
-    """A log row; ``energies`` = (Σd², Σ(d − mean d)²) per channel, ``e`` = d − y."""
+    """A log row; ``e`` = d − y, ``e2`` its energy per channel, ``energies`` = (Σd², Σ(d − mean d)²)."""
     d2, dyn2 = energies
-    e2 = np.sum(e * e, axis=0)
     row = {"iteration": it, "nee_db": _weighted_nee_db(e2, d2, weights),
            "nee_dyn_db": _weighted_nee_db(e2, dyn2, weights)}
     multi = len(outputs) > 1
@@ -375,10 +383,11 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
             raise DfidAborted(f"the rig failed at iteration {it}: {exc}; the best drive so far "
                               f"(iteration {best[1]}, NEE {best[0]:.2f} dB) is in .result", result) from exc
         error = target - response
-        nee = _weighted_nee_db(np.sum(error * error, axis=0), d2, weights)
+        e2 = np.sum(error * error, axis=0)
+        nee = _weighted_nee_db(e2, d2, weights)
         if best is not None and nee > best[0] + rollback_margin_db:
             event = (event + ";" if event else "") + "rollback"
-        rows.append(_row(it, drive, error, energies, inputs, outputs, step_used,
+        rows.append(_row(it, drive, error, e2, energies, inputs, outputs, step_used,
                          time.perf_counter() - t0, event, weights, response, damage, clip_info))
         if keep_responses:
             if keep_dir is None:

@@ -183,13 +183,19 @@ class FmuRig(Rig):
                                 f"{self.path.name} is invalid: {exc}") from None
         return var, value
 
-    def _logger2(self, env, instance_name, status, category, message):
+    def _log(self, status, message):
         self._messages.append(f"[{_STATUS.get(status, status)}] {message.decode('utf-8', 'replace')}")
         del self._messages[:-50]
 
+    def _logger2(self, env, instance_name, status, category, message):
+        self._log(status, message)
+
     def _logger3(self, env, status, category, message):
-        self._messages.append(f"[{_STATUS.get(status, status)}] {message.decode('utf-8', 'replace')}")
-        del self._messages[:-50]
+        self._log(status, message)
+
+    # fmpy spells the state calls getFMUstate (FMI 2.0) and getFMUState (FMI 3.0)
+    def _state_call(self, verb, *args):
+        return getattr(self._fmu, verb + ("FMUstate" if self._major == 2 else "FMUState"))(*args)
 
     def _open(self):
         import fmpy
@@ -237,34 +243,24 @@ class FmuRig(Rig):
             can_state = (getattr(md.coSimulation, "canGetAndSetFMUstate", False)
                          or getattr(md.coSimulation, "canGetAndSetFMUState", False))
             if can_state:
-                self._state = fmu.getFMUstate() if self._major == 2 else fmu.getFMUState()
-        except FMICallException as exc:
+                self._state = self._state_call("get")
+        except (FmuLoadError, VariableError):
+            self.close()
+            raise
+        except Exception as exc:  # noqa: BLE001 - FMICallException and loading errors from fmpy / ctypes
             msgs = "; ".join(self._messages[-5:])
             self.close()
-            raise FmuLoadError(f"FMU {self.path.name} failed to initialize: {exc}"
-                               + (f" FMU log: {msgs}" if msgs else "")) from None
-        except Exception as exc:  # noqa: BLE001 - loading errors from fmpy / ctypes
-            if isinstance(exc, (FmuLoadError, VariableError)):
-                self.close()
-                raise
-            msgs = "; ".join(self._messages[-5:])
-            self.close()
-            raise FmuLoadError(f"cannot load FMU {self.path}: {exc}" + (f" FMU log: {msgs}" if msgs else "")) from None
+            what = "failed to initialize" if isinstance(exc, FMICallException) else "cannot be loaded"
+            raise FmuLoadError(f"FMU {self.path} {what}: {exc}" + (f" FMU log: {msgs}" if msgs else "")) from None
         self._needs_reinit = False
-        if self._major == 2:
-            from . import _fastloop as fl
+        from . import _fastloop as fl
 
-            f = fmu._functions
-            self._fast = (fl.CFunction(f["fmi2SetReal"], fl.SIG_FMI2_SETGET),
-                          fl.CFunction(f["fmi2GetReal"], fl.SIG_FMI2_SETGET),
-                          fl.CFunction(f["fmi2DoStep"], fl.SIG_FMI2_DOSTEP))
-        else:
-            from . import _fastloop as fl
-
-            f = fmu._functions
-            self._fast = (fl.CFunction(f["fmi3SetFloat64"], fl.SIG_FMI3_SETGET),
-                          fl.CFunction(f["fmi3GetFloat64"], fl.SIG_FMI3_SETGET),
-                          fl.CFunction(f["fmi3DoStep"], fl.SIG_FMI3_DOSTEP))
+        names, sig_setget, sig_step = ((("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"), fl.SIG_FMI2_SETGET,
+                                        fl.SIG_FMI2_DOSTEP) if self._major == 2 else
+                                       (("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"), fl.SIG_FMI3_SETGET,
+                                        fl.SIG_FMI3_DOSTEP))
+        self._fast = tuple(fl.CFunction(fmu._functions[n], sig) for n, sig in zip(names, (sig_setget, sig_setget,
+                                                                                          sig_step)))
 
     def _apply_start_values(self):
         fmu = self._fmu
@@ -292,21 +288,12 @@ class FmuRig(Rig):
 
     def _restore(self):
         """Bring the FMU back to its initial state."""
-        fmu = self._fmu
-        if self._state is not None and not self._needs_reinit:
-            if self._major == 2:
-                fmu.setFMUstate(self._state)
-            else:
-                fmu.setFMUState(self._state)
-            return
-        fmu.reset()
-        self._initialize()
+        if self._needs_reinit or self._state is None:
+            self._fmu.reset()
+            self._initialize()
+            self._needs_reinit = False
         if self._state is not None:
-            if self._major == 2:
-                fmu.setFMUstate(self._state)
-            else:
-                fmu.setFMUState(self._state)
-        self._needs_reinit = False
+            self._state_call("set", self._state)
 
     # ------------------------------------------------------------------ playback
 
@@ -383,10 +370,7 @@ class FmuRig(Rig):
         if fmu is not None:
             try:
                 if self._state is not None:
-                    if self._major == 2:
-                        fmu.freeFMUstate(self._state)
-                    else:
-                        fmu.freeFMUState(self._state)
+                    getattr(fmu, "freeFMUstate" if self._major == 2 else "freeFMUState")(self._state)
                 if getattr(fmu, "component", None):
                     try:
                         fmu.terminate()
