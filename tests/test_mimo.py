@@ -137,7 +137,7 @@ def test_halfcar_2x2_reaches_threshold(halfcar_path, make, max_iter):
     with FmuRig(halfcar_path, outputs=["y_front", "y_rear"]) as rig:
         tgt = np.hstack([preset_target("paper-like", 10, H, seed=0), preset_target("paper-like", 10, H, seed=1)])
         model = identify(rig, "ls", rms=2000.0, duration_s=30, n_taps=1500, validate=False)
-        res = run_dfid(rig, tgt, make(), model=model, max_iter=max_iter, stop_rule="every")
+        res = run_dfid(rig, tgt, make(), model=model, max_iter=max_iter, stop_rule="every", threshold_on="nee")
     assert res.converged
     last = res.log.iloc[res.iterations_to_threshold]
     assert last["nee_db[y_front]"] <= -40 and last["nee_db[y_rear]"] <= -40

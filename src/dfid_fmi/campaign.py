@@ -4,18 +4,21 @@ Runs in a local pool of fresh worker processes (so a crashing or leaking FMU onl
 case) or on a Dask distributed cluster through its ``concurrent.futures`` executor. Every case
 is a :class:`~dfid_fmi.spec.RunSpec` run by :func:`~dfid_fmi.spec.execute`, exactly as ``dfid
 run`` runs one, into its own folder; a rerun skips the finished ones (keyed by a hash of the
-case definition and the contents of its input files), so a campaign killed at any point resumes
-to the same results. Every entry is validated on load, with errors naming the file, line and key.
+case definition and the contents of its input files), and an unfinished case continues from its
+last completed test (its folder is a :class:`~dfid_fmi.runfolder.RunFolder`), so a campaign killed
+at any point resumes to the same results. Every entry is validated on load, with errors naming the file, line and key.
 
 File format (see ``examples/campaign_paper.toml``)::
 
     [campaign]            name, threshold_db (-40), threshold_on ("nee" | "nee_dyn"), stop_rule
                           ("total" | "every"), max_iter (50), patience, damage_band, damage_exponent,
                           rollback_margin_db, min_scale, slices ([[t0, t1], ...]), noise_db,
-                          noise_seed, drive_format ("csv" | "drv" | "drv-int16")
+                          noise_seed, drive_format ("csv" | "drv" | "drv-int16"),
+                          abort_response = {output = limit or [low, high]}
     [plants.NAME]         fmu (path relative to the file, or a bundled name), inputs, outputs,
                           step_size, start = {param = value}, identification = {...} (overrides),
-                          limits = {amplitude = {F = 3000}, rate = {F = 2e5}, rms = ...}
+                          limits = {amplitude = {F = 3000}, rate = {F = 2e5}, rms = ...},
+                          abort_response = {y = 0.12} (a test leaving it ends the case)
     [targets.NAME]        preset (+ seed, duration_s, options = {...}); a plant with P outputs gets
                           P independent signals (seeds seed .. seed+P-1); or file = "target.csv" /
                           "target.rsp" (CSV or RPC III; + resample)
@@ -44,11 +47,12 @@ from itertools import product
 from pathlib import Path
 
 from .errors import CampaignError, DfidConfigError, DfidError
+from .files import atomic_write
 
 __all__ = ["CampaignError", "Campaign", "CaseSpec", "load_campaign", "run_campaign"]
 
 #: [campaign] keys: run settings (RunSpec fields), stop-rule fields and rollback fields
-_RUN_KEYS = {"slices", "noise_db", "noise_seed", "damage_exponent", "drive_format"}
+_RUN_KEYS = {"slices", "noise_db", "noise_seed", "damage_exponent", "drive_format", "abort_response"}
 _STOP_KEYS = {"threshold_db": "threshold_db", "threshold_on": "threshold_on", "stop_rule": "rule",
               "max_iter": "max_iter", "patience": "patience", "damage_band": "damage_band",
               "min_improvement_db": "min_improvement_db"}
@@ -199,10 +203,15 @@ def _plants(ck, data: dict, base: Path, ident: dict) -> dict:
     plants = {}
     for name, p in data["plants"].items():
         keys = ("plants", name)
-        ck.table(p, keys, {"fmu", "inputs", "outputs", "step_size", "start", "limits", "identification"},
-                 required=("fmu",))
-        spec = _build(ck, keys, PlantSpec, base_dir=str(base), **{k: v for k, v in p.items() if k != "identification"})
-        plants[name] = (spec, _identification(ck, p.get("identification", {}), keys + ("identification",), ident))
+        ck.table(p, keys, {"fmu", "inputs", "outputs", "step_size", "start", "limits", "identification",
+                           "abort_response"}, required=("fmu",))
+        spec = _build(ck, keys, PlantSpec, base_dir=str(base),
+                      **{k: v for k, v in p.items() if k not in ("identification", "abort_response")})
+        abort = p.get("abort_response", {})
+        if not isinstance(abort, dict):
+            ck.fail(keys + ("abort_response",), f"must be a table {{output = limit}}, got {abort!r}")
+        plants[name] = (spec, _identification(ck, p.get("identification", {}), keys + ("identification",), ident),
+                        abort)
     return plants
 
 
@@ -264,11 +273,14 @@ def _case_list(ck, data, plants, targets, methods) -> list:
 def _case_spec(ck, p, t, m, settings, plants, targets, methods):
     from .spec import IdentificationSpec, RunSpec
 
-    plant, ident = plants[p]
-    run = settings["run"]
-    return _build(ck, ("campaign",), RunSpec, plant=plant, target=targets[t], law=methods[m],
-                  identification=IdentificationSpec(**ident), stop=settings["stop"], rollback=settings["rollback"],
-                  **{k: (tuple(map(tuple, v)) if k == "slices" else v) for k, v in run.items()})
+    plant, ident, abort = plants[p]
+    run = dict(settings["run"])
+    if abort:
+        run["abort_response"] = {**run.get("abort_response", {}), **abort}
+    return _build(ck, ("plants", p) if abort else ("campaign",), RunSpec, plant=plant, target=targets[t],
+                  law=methods[m], identification=IdentificationSpec(**ident), stop=settings["stop"],
+                  rollback=settings["rollback"], **{k: (tuple(map(tuple, v)) if k == "slices" else v)
+                                                    for k, v in run.items()})
 
 
 def load_campaign(path: str | os.PathLike) -> Campaign:
@@ -388,8 +400,13 @@ def _case_task(spec, case_dir: str, model_path: str) -> dict:
     from .identify import LinearModel
     from .spec import execute
 
+    folder = Path(case_dir)
+    summary = folder / "summary.json"
+    failed = summary.is_file() and json.loads(summary.read_text()).get("status") == "failed"
+    resume = (folder / "run.json").is_file() and not failed      # continue from its last completed test
     try:
-        return execute(spec, case_dir, model=LinearModel.load(model_path), progress=False).summary
+        return execute(spec, case_dir, model=LinearModel.load(model_path), progress=False, resume=resume,
+                       overwrite=not resume).summary
     except Exception as exc:  # noqa: BLE001 - a failed case is recorded, the campaign goes on
         return _failed(Path(case_dir), f"{type(exc).__name__}: {exc}", traceback.format_exc())
 
@@ -434,13 +451,9 @@ def _results_frame(campaign: Campaign, out: Path):
 
 def _write_results(campaign: Campaign, out: Path):
     df = _results_frame(campaign, out)
-    tmp = out / "results.csv.tmp"
-    df.to_csv(tmp, index=False)
-    os.replace(tmp, out / "results.csv")
+    atomic_write(out / "results.csv", lambda tmp: df.to_csv(tmp, index=False))
     try:
-        tmp = out / "results.parquet.tmp"
-        df.to_parquet(tmp, index=False)
-        os.replace(tmp, out / "results.parquet")
+        atomic_write(out / "results.parquet", lambda tmp: df.to_parquet(tmp, index=False))
     except ImportError:  # pyarrow missing: CSV only
         pass
     return df

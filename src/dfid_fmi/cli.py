@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
-from .errors import DfidConfigError, DfidError
+from .errors import DfidConfigError, DfidError, DfidInterrupted
 
-__all__ = ["main"]
+__all__ = ["main", "console"]
 
 
 def _cmd_fmu_build(args) -> int:
@@ -95,13 +96,24 @@ def _cmd_identify(args) -> int:
     from .io import read_timeseries_csv
     from .spec import open_rig
 
+    from .spec import IdentificationSpec
+
     if args.method != "linearize" and args.rms is None:
         raise DfidConfigError("--rms is required: the excitation RMS in the input's units "
                               "(e.g. 2500 for the bundled suspension's force in N)", field="--rms")
+    # every numeric option range-checked before the rig plays anything (the errors name the option)
+    band = _parse_range(args.band, "--band", "LOW:HIGH in Hz")
+    try:
+        IdentificationSpec(method=args.method, rms=args.rms, band_hz=band, duration_s=args.duration,
+                           n_taps=args.taps, epochs=args.epochs, mu_n=args.mu, nperseg=args.nperseg, seed=args.seed)
+    except DfidConfigError as exc:
+        flag = {"rms": "--rms", "band_hz": "--band", "duration_s": "--duration", "n_taps": "--taps",
+                "epochs": "--epochs", "mu_n": "--mu", "nperseg": "--nperseg", "seed": "--seed"}.get(exc.field, exc.field)
+        raise DfidConfigError(f"{flag} {str(exc).split(': ', 1)[-1]}", field=flag) from None
     with open_rig(_plant_spec(args)) as rig:
         with warnings.catch_warnings():
             warnings.simplefilter("always")
-            model = identify(rig, args.method, band_hz=_parse_range(args.band, "--band", "LOW:HIGH in Hz"),
+            model = identify(rig, args.method, band_hz=band,
                              rms=args.rms, duration_s=args.duration, seed=args.seed, n_taps=args.taps,
                              epochs=args.epochs, mu_n=args.mu, nperseg=args.nperseg, progress=True)
         if args.drive:
@@ -111,6 +123,11 @@ def _cmd_identify(args) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     model.save(out)
     _print_model(model, out, args.drive)
+    fresh = model.quality.get("fresh")
+    if fresh is not None and fresh > -10.0:
+        print(f"dfid: warning: the model predicts fresh data to only {fresh:.1f} dB NEE: the rig is far from linear at "
+              f"--rms {args.rms:g} (or the excitation misses it); try a level near the drive's, or let dfid run "
+              "identify from the target", file=sys.stderr)
     if args.plot:
         import matplotlib
 
@@ -131,9 +148,25 @@ def _print_model(model, out, drive_file):
     print(f"wrote {out}")
 
 
+def _parse_abort(items) -> dict:
+    """--abort-response NAME=MAX | NAME=LOW:HIGH items -> {name: max or (low, high)}."""
+    out = {}
+    for name, value in _pairs(items, "--abort-response").items():
+        try:
+            out[name] = tuple(float(v) for v in value.split(":")) if ":" in value else float(value)
+        except ValueError:
+            raise DfidConfigError(f"--abort-response {name}={value}: give MAX or LOW:HIGH in the output's units",
+                                  field="--abort-response") from None
+    return out
+
+
 def _run_spec(args):
     from .iterate.stopping import StopRule
     from .spec import IdentificationSpec, LawSpec, RunSpec, TargetSpec
+
+    for flag in ("fmu", "target"):
+        if getattr(args, flag) is None:
+            raise DfidConfigError(f"--{flag} is required (or --resume DIR)", field=f"--{flag}")
 
     target = TargetSpec(file=args.target, resample=args.resample)
     stop = StopRule(threshold_db=args.threshold_db, threshold_on=args.threshold_on, rule=args.stop_rule,
@@ -145,14 +178,48 @@ def _run_spec(args):
                    model=args.model, stop=stop, slices=tuple(_parse_range(s, "--slice", "T0:T1 in seconds")
                                                              for s in args.slice or []),
                    noise_db=args.noise_db, noise_seed=args.noise_seed, damage_exponent=args.damage_exponent,
-                   drive_format=args.drive_format)
+                   drive_format=args.drive_format, drive0=args.drive0, abort_response=_parse_abort(args.abort_response))
+
+
+def _resumed_spec(args):
+    """The spec of the run in ``--resume DIR`` (its run.json); no other run option may be given."""
+    import json
+    from pathlib import Path
+
+    from .errors import RunFolderError
+    from .spec import RunSpec
+
+    parser_defaults = build_parser().parse_args(["run", "--resume", args.resume])
+    given = [k for k, v in vars(args).items() if k not in ("resume", "func") and v != getattr(parser_defaults, k)]
+    if given:
+        raise DfidConfigError(f"--resume takes every setting from {Path(args.resume) / 'run.json'}; drop "
+                              + ", ".join("--" + k.replace("_", "-") for k in given), field="--resume")
+    path = Path(args.resume) / "run.json"
+    try:
+        return RunSpec.from_dict(json.loads(path.read_text())["spec"])
+    except FileNotFoundError:
+        raise RunFolderError(f"nothing to resume in {args.resume}: it holds no run.json", field="--resume") from None
+    except (ValueError, KeyError) as exc:
+        raise RunFolderError(f"{path} is not a run description: {exc}", field="--resume") from None
 
 
 def _cmd_run(args) -> int:
     from .spec import execute
 
-    spec = _run_spec(args)
-    outcome = execute(spec, args.out, progress=True)
+    if args.resume:
+        from pathlib import Path
+
+        if args.out is not None and Path(args.out).resolve() != Path(args.resume).resolve():
+            raise DfidConfigError(f"--resume {args.resume} writes into that folder; drop --out {args.out}",
+                                  field="--out")
+        # bare: every setting from DIR/run.json; with the run's options: they must be the recorded ones
+        spec = _run_spec(args) if (args.fmu or args.target) else _resumed_spec(args)
+        out = args.resume
+    else:
+        if args.out is None:
+            raise DfidConfigError("--out is required (or --resume DIR)", field="--out")
+        spec, out = _run_spec(args), args.out
+    outcome = execute(spec, out, progress=True, resume=bool(args.resume), overwrite=args.overwrite)
     s = outcome.summary
     reached = (f"{s['threshold_db']:g} dB reached at iteration {s['iterations_to_threshold']}"
                if s["iterations_to_threshold"] is not None else f"threshold {s['threshold_db']:g} dB not reached")
@@ -161,8 +228,42 @@ def _cmd_run(args) -> int:
           f"iteration {s['best_iteration']}")
     if s["error"]:
         print(f"dfid: {s['error']}", file=sys.stderr)
-    print(f"wrote {', '.join(str(args.out) + '/' + n for n in ('log.csv', 'drive.csv', 'response.csv', 'summary.json'))}")
+    print(f"wrote {', '.join(str(out) + '/' + n for n in ('log.csv', 'drive.csv', 'response.csv', 'summary.json'))}")
     return 1 if s["status"].startswith("aborted") else 0
+
+
+def _print_status(status) -> None:
+    from .report import markdown_table
+
+    log = status["log"]
+    if len(log):
+        cols = [c for c in ("iteration", "nee_db", "nee_dyn_db", "event") if c in log]
+        print(markdown_table(log[cols].fillna("")))
+    print(f"{status['folder']}: {status['status']}; {status['completed_tests']} test(s) recorded"
+          + (f"; best: iteration {status['best_iteration']} (NEE {status['best_nee_db']:.2f} dB)"
+             if status["best_iteration"] is not None else ""))
+    if status["next_drive"]:
+        print(f"next: play {status['next_drive']} on the rig, then dfid iterate next {status['folder']} "
+              "--response RESPONSE.csv")
+
+
+def _cmd_iterate(args) -> int:
+    from .external import iterate_init, iterate_next, iterate_status, iterate_with_command
+
+    if args.iterate_command == "init":
+        law_options = {} if args.step is None else {"step": args.step}
+        status = iterate_init(args.target, args.model, args.out, law=args.method, law_options=law_options,
+                              threshold_db=args.threshold_db, threshold_on=args.threshold_on, max_iter=args.max_iter,
+                              drive0=args.drive0, drive_format=args.drive_format,
+                              abort_response=_parse_abort(args.abort_response), overwrite=args.overwrite)
+    elif args.iterate_command == "next":
+        status = iterate_next(args.folder, args.response)
+    elif args.iterate_command == "run":
+        status = iterate_with_command(args.folder, args.rig_command, timeout_s=args.timeout)
+    else:
+        status = iterate_status(args.folder)
+    _print_status(status)
+    return 0
 
 
 def _cmd_convert(args) -> int:
@@ -219,8 +320,8 @@ def _cmd_report(args) -> int:
     return 0
 
 
-def _add_plant_options(p, output_help: str):
-    p.add_argument("--fmu", required=True, help="FMU path, or a bundled model name (suspension, halfcar)")
+def _add_plant_options(p, output_help: str, required: bool = True):
+    p.add_argument("--fmu", required=required, help="FMU path, or a bundled model name (suspension, halfcar)")
     p.add_argument("--input", action="append", help="input variable, repeatable (default: the FMU's inputs)")
     p.add_argument("--output", action="append", help=f"output variable, repeatable (default: {output_help})")
     p.add_argument("--start", action="append", metavar="NAME=VALUE", help="parameter start value, repeatable")
@@ -276,8 +377,8 @@ def _add_run_parser(sub):
     from .iterate.stopping import STOP_RULES, THRESHOLD_ON
 
     rp = sub.add_parser("run", help="iterate a drive file on an FMU rig until it replays a target")
-    _add_plant_options(rp, "the target's columns")
-    rp.add_argument("--target", required=True, help="target CSV (time [s] + one column per output) or RPC III .rsp")
+    _add_plant_options(rp, "the target's columns", required=False)
+    rp.add_argument("--target", help="target CSV (time [s] + one column per output) or RPC III .rsp (required)")
     rp.add_argument("--method", default=DEFAULT_LAW, choices=sorted(LAWS),
                     help=f"update law (default {DEFAULT_LAW}: the fewest tests on the plant zoo, "
                          "benchmarks/bench_zoo.py; pt-fxlms: the paper's)")
@@ -286,8 +387,9 @@ def _add_run_parser(sub):
                     help="identification method when no --model is given (default ls)")
     rp.add_argument("--step", type=float, help="mu_n for pt-fxlms, beta for the inverse methods (default 1)")
     rp.add_argument("--threshold-db", type=float, default=-40.0, help="stop at this NEE (default -40)")
-    rp.add_argument("--threshold-on", default="nee", choices=sorted(THRESHOLD_ON),
-                    help="apply the threshold to the paper's NEE or to the one with the target mean removed")
+    rp.add_argument("--threshold-on", default="nee_dyn", choices=sorted(THRESHOLD_ON),
+                    help="apply the threshold to the NEE with the target mean removed (default nee_dyn) or to "
+                         "the paper's NEE on the target as given (nee)")
     rp.add_argument("--stop-rule", default="total", choices=list(STOP_RULES),
                     help="several outputs: stop on the weighted total NEE or only when every channel passes")
     rp.add_argument("--max-iter", type=int, default=50, help="most iterations after the initial one (default 50)")
@@ -303,7 +405,15 @@ def _add_run_parser(sub):
     rp.add_argument("--patience", type=int, help="stop after this many iterations without 0.1 dB improvement")
     rp.add_argument("--drive-format", default="csv", choices=list(DRIVE_FORMATS),
                     help="also write the drive as an RPC III .drv file (32-bit float or int16)")
-    rp.add_argument("--out", required=True, help="output folder")
+    rp.add_argument("--drive0", metavar="FILE", help="initial drive (CSV or RPC III .drv; default: zeros, at rest)")
+    rp.add_argument("--abort-response", action="append", metavar="OUTPUT=MAX|OUTPUT=LOW:HIGH",
+                    help="end the run when a test's response leaves these limits (and do not play a drive the "
+                         "model predicts to leave them), repeatable")
+    rp.add_argument("--out", help="output folder (required; refused if it holds another run)")
+    rp.add_argument("--overwrite", action="store_true", help="empty --out of a previous run's files first")
+    rp.add_argument("--resume", metavar="DIR",
+                    help="continue the interrupted or killed run in DIR from its last completed test: alone, "
+                         "every setting comes from DIR/run.json; with the run's options, they must be the same")
     rp.set_defaults(func=_cmd_run)
 
 
@@ -340,6 +450,45 @@ def _add_other_parsers(sub):
     rep.set_defaults(func=_cmd_report)
 
 
+def _add_iterate_parser(sub):
+    from .io import DRIVE_FORMATS
+    from .iterate import DEFAULT_LAW, LAWS
+    from .iterate.stopping import THRESHOLD_ON
+
+    it = sub.add_parser("iterate", help="iterate with a physical rig or an external program, one test at a time "
+                                        "(all state in a folder)")
+    isub = it.add_subparsers(dest="iterate_command", metavar="SUBCOMMAND")
+    isub.required = True
+    i = isub.add_parser("init", help="check target and model, write the first drive into DIR")
+    i.add_argument("--target", required=True, help="target CSV (time + one column per output) or RPC III .rsp")
+    i.add_argument("--model", required=True, help="LinearModel .npz of the rig (dfid identify)")
+    i.add_argument("--out", required=True, help="the folder that holds the iteration")
+    i.add_argument("--method", default=DEFAULT_LAW, choices=sorted(LAWS), help=f"update law (default {DEFAULT_LAW})")
+    i.add_argument("--step", type=float, help="mu_n for pt-fxlms, beta for the inverse methods (default 1)")
+    i.add_argument("--threshold-db", type=float, default=-40.0, help="stop at this NEE (default -40)")
+    i.add_argument("--threshold-on", default="nee_dyn", choices=sorted(THRESHOLD_ON))
+    i.add_argument("--max-iter", type=int, default=50, help="most tests after the initial one (default 50)")
+    i.add_argument("--drive0", metavar="FILE", help="first drive (CSV or .drv; default zeros)")
+    i.add_argument("--drive-format", default="csv", choices=list(DRIVE_FORMATS), help="format of the drive files")
+    i.add_argument("--abort-response", action="append", metavar="OUTPUT=MAX|OUTPUT=LOW:HIGH")
+    i.add_argument("--overwrite", action="store_true", help="empty DIR of a previous run's files first")
+    i.set_defaults(func=_cmd_iterate)
+    n = isub.add_parser("next", help="record the measured response to the last drive, write the next drive")
+    n.add_argument("folder", help="the iteration's folder")
+    n.add_argument("--response", required=True, help="measured response (CSV or RPC III .rsp)")
+    n.set_defaults(func=_cmd_iterate)
+    s = isub.add_parser("status", help="the log so far and what comes next")
+    s.add_argument("folder")
+    s.set_defaults(func=_cmd_iterate)
+    r = isub.add_parser("run", help="go on, playing every test through an external program")
+    r.add_argument("folder")
+    r.add_argument("--rig-command", required=True, metavar="CMD",
+                   help='command run once per test, e.g. "play {drive} {response}" ({drive_drv} / '
+                        "{response_rsp} for RPC III files)")
+    r.add_argument("--timeout", type=float, help="longest one test may take [s]")
+    r.set_defaults(func=_cmd_iterate)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dfid", description="Drive file identification for FMU test-rig plants.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -347,20 +496,59 @@ def build_parser() -> argparse.ArgumentParser:
     _add_fmu_parser(sub)
     _add_identify_parser(sub)
     _add_run_parser(sub)
+    _add_iterate_parser(sub)
     _add_other_parsers(sub)
     return parser
 
 
 def main(argv=None) -> int:
-    """The ``dfid`` command: a project error is one line on stderr (exit 2); a bug keeps its traceback."""
+    """The ``dfid`` command: a project error is one line on stderr (exit 2), Ctrl-C one line (exit 130);
+    a bug keeps its traceback."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except DfidInterrupted as exc:
+        print(f"dfid: {exc}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("dfid: interrupted", file=sys.stderr)
+        return 130
     except DfidError as exc:
         print(f"dfid: error: {exc}", file=sys.stderr)
         return 2
 
 
+#: functions that run as finalizers (garbage collection): a KeyboardInterrupt raised inside one is not
+#: propagated but printed as "Exception ignored in ..." with a traceback, and lost (measured: llvmlite's
+#: ``__del__``, numba's type-disposal weakref callback)
+_FINALIZERS = ("__del__", "_on_type_disposal", "_remove", "callback")
+
+
+def _sigint(signum, frame):
+    """Ctrl-C: KeyboardInterrupt, but never inside a finalizer — there it is delivered again 50 ms later."""
+    import os
+    import threading
+
+    f = frame
+    for _ in range(6):
+        if f is None:
+            break
+        if f.f_code.co_name in _FINALIZERS:
+            threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
+            return
+        f = f.f_back
+    raise KeyboardInterrupt
+
+
+def console() -> int:
+    """The console script: :func:`main` with a Ctrl-C that is never lost in a finalizer, then Ctrl-C is
+    ignored while the interpreter exits (everything is on disk by then)."""
+    signal.signal(signal.SIGINT, _sigint)
+    rc = main()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return rc
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(console())

@@ -9,6 +9,10 @@ from __future__ import annotations
 
 __all__ = [
     "DfidError",
+    "DfidInterrupted",
+    "OutputError",
+    "RunFolderError",
+    "ResponseNeeded",
     "DfidConfigError",
     "FmuLoadError",
     "FmuKindError",
@@ -133,6 +137,31 @@ class DfidAborted(DfidError):
     def __init__(self, message: str, result):
         super().__init__(message)
         self.result = result
+
+
+class DfidInterrupted(DfidAborted):
+    """The run was interrupted (Ctrl-C); ``.result`` holds everything computed before it (or None)."""
+
+
+class OutputError(DfidError, OSError):
+    """An output file or folder cannot be written (read-only, full disk, ...); ``.path`` names it."""
+
+    def __init__(self, message: str, path=None):
+        super().__init__(message)
+        self.path = path
+
+
+class RunFolderError(DfidConfigError):
+    """The output folder holds another run, or a run that cannot be resumed."""
+
+
+class ResponseNeeded(DfidError):
+    """A replayed run reached a test that has no recorded response yet: ``.drive`` is to be played."""
+
+    def __init__(self, test: int, drive):
+        super().__init__(f"test {test} has no response yet")
+        self.test = test
+        self.drive = drive
 
 
 class CampaignError(DfidConfigError):

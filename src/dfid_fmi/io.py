@@ -14,7 +14,8 @@ from .rpc import RPC_SUFFIXES, read_rpc, write_rpc
 #: drive file formats a run writes: CSV always, plus RPC III ``drive.drv`` as 32-bit float or 16-bit integer
 DRIVE_FORMATS = ("csv", "drv", "drv-int16")
 
-__all__ = ["DRIVE_FORMATS", "TimeSeriesError", "read_timeseries_csv", "write_timeseries_csv", "read_timeseries", "write_timeseries"]
+__all__ = ["DRIVE_FORMATS", "TimeSeriesError", "read_timeseries_csv", "write_timeseries_csv", "read_timeseries", "write_timeseries",
+           "read_response"]
 
 
 def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None = None,
@@ -103,10 +104,9 @@ def write_timeseries_csv(path: str | os.PathLike, time, data, names: Sequence[st
         raise ValueError(f"{len(names)} names for {data.shape[1]} columns")
     df = pd.DataFrame(data, columns=list(names))
     df.insert(0, "time", np.asarray(time, dtype=np.float64))
-    tmp = path.with_name(path.name + ".tmp")
-    df.to_csv(tmp, index=False, float_format="%.17g")
-    os.replace(tmp, path)
-    return path
+    from .files import atomic_write
+
+    return atomic_write(path, lambda tmp: df.to_csv(tmp, index=False, float_format="%.17g"))
 
 
 def read_timeseries(path, channels=None, step_size=None):
@@ -124,3 +124,33 @@ def write_timeseries(path, time, data, names, units=None, datatype: str = "float
     if Path(path).suffix.lower() in RPC_SUFFIXES:
         return write_rpc(path, time, data, names, units, datatype=datatype)
     return write_timeseries_csv(path, time, data, names)
+
+
+def read_response(path, outputs: Sequence[str], step_size: float, n_rows: int) -> np.ndarray:
+    """A measured response file (CSV or RPC III .rsp), validated against the test it answers.
+
+    Parameters
+    ----------
+    path : path
+    outputs : sequence of str
+        The channels expected (in this order).
+    step_size : float
+        The time step [s] the file must have.
+    n_rows : int
+        The drive's length: the response must have as many rows.
+
+    Raises
+    ------
+    TimeSeriesError
+        Missing channel, other step, other length or NaN/inf, naming the file.
+    """
+    if not Path(path).is_file():
+        raise TimeSeriesError(f"response file not found: {path}")
+    _, data, _ = read_timeseries(path, channels=list(outputs), step_size=step_size)
+    if data.shape[0] != n_rows:
+        raise TimeSeriesError(f"{path} has {data.shape[0]} rows but the drive it answers has {n_rows}")
+    bad = ~np.isfinite(data)
+    if bad.any():
+        k, j = np.argwhere(bad)[0]
+        raise TimeSeriesError(f"{path}: channel {list(outputs)[j]!r} holds NaN/inf (row {k})")
+    return np.ascontiguousarray(data, dtype=np.float64)

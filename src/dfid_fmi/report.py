@@ -141,9 +141,15 @@ def write_html_report(folder, out_path=None):
 
     matplotlib.use("Agg")
 
+    from .errors import RunFolderError
+    from .runfolder import RunFolder
+
     folder = Path(folder)
     if not folder.is_dir():
-        raise FileNotFoundError(f"report folder not found: {folder}")
+        raise RunFolderError(f"report folder not found: {folder}", field="folder")
+    # refuse a folder whose files come from different runs (a leftover of another run, a half-finished rerun)
+    for run_dir in [folder, *sorted(p.parent for p in folder.glob("cases/*/state.json"))]:
+        RunFolder(run_dir).check_consistent()
     parts = [f"<html><head><meta charset='utf-8'><title>dfid report: {folder.name}</title>"
              f"<style>{_CSS}</style></head><body><h1>dfid report: {folder.name}</h1>"]
     if (folder / "results.csv").is_file():
@@ -151,7 +157,7 @@ def write_html_report(folder, out_path=None):
     elif (folder / "log.csv").is_file():
         parts += _run_parts(folder)
     else:
-        raise FileNotFoundError(f"{folder} holds neither a campaign (results.csv) nor a run (log.csv)")
+        raise RunFolderError(f"{folder} holds neither a campaign (results.csv) nor a run (log.csv)", field="folder")
     parts.append("</body></html>")
     out_path = Path(out_path) if out_path else folder / "report.html"
     _write_atomic(out_path, "\n".join(parts))
@@ -159,11 +165,9 @@ def write_html_report(folder, out_path=None):
 
 
 def _write_atomic(path, text: str) -> None:
-    import os
+    from .files import atomic_write
 
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
 def _campaign_parts(folder) -> list:

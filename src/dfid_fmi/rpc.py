@@ -100,12 +100,8 @@ def write_rpc(path: str | os.PathLike, time, data, names, units=None, *, datatyp
     chans = [rpc3.Channel(str(n), str(u), dt=dt, data=data[:, j], x0=float(time[0]))
              for j, (n, u) in enumerate(zip(names, units))]
     tt = time_type or ("DRIVE" if path.suffix.lower() == ".drv" else "RESPONSE")
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.rpc")   # rpc3 insists on an .rpc/.rsp suffix
-    try:
-        rpc3.write(str(tmp), chans, datatype=float if datatype == "float" else int, overwrite=True,
-                   extra_params={"TIME_TYPE": tt})
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    from .files import atomic_write
+
+    return atomic_write(path, lambda tmp: rpc3.write(str(tmp), chans, datatype=float if datatype == "float" else int,
+                                                     overwrite=True, extra_params={"TIME_TYPE": tt}),
+                        suffix=".tmp.rpc")   # rpc3 insists on an .rpc/.rsp suffix

@@ -27,10 +27,12 @@ import numpy as np
 from .errors import DfidConfigError
 from .identify.excitation import check_band
 from .iterate import DEFAULT_LAW
+from .iterate.log import PREDICTED_LIMIT, RESPONSE_LIMIT
 from .iterate.stopping import Rollback, StopRule
+from .rig.replay import ReplayRig
 
 __all__ = ["PlantSpec", "TargetSpec", "IdentificationSpec", "LawSpec", "RunSpec", "resolve_fmu", "open_rig",
-           "load_target", "identify_model", "with_noise", "execute", "RunOutcome", "write_json"]
+           "load_target", "identify_model", "with_noise", "execute", "check_target", "RunOutcome", "write_json"]
 
 
 def _fail(field_: str, message: str):
@@ -397,6 +399,13 @@ class RunSpec:
         Basquin exponent of the logged pseudo-damage ratio.
     drive_format : str
         One of :data:`dfid_fmi.io.DRIVE_FORMATS`: also write ``drive.drv`` (float or int16).
+    drive0 : str, optional
+        Initial drive file (CSV with ``time`` first, or RPC III ``.drv``), one column per input
+        (default: zeros, the rig at rest).
+    abort_response : dict, optional
+        ``{output: limit}`` (|y| <= limit) or ``{output: (low, high)}``: a test whose response
+        leaves these ends the run, and a drive predicted to leave them is not played
+        (:class:`~dfid_fmi.iterate.limits.ResponseLimits`).
     """
 
     plant: PlantSpec
@@ -411,9 +420,12 @@ class RunSpec:
     noise_seed: int = 0
     damage_exponent: float | None = 5.0
     drive_format: str = "csv"
+    drive0: str | None = None
+    abort_response: dict = field(default_factory=dict)
 
     def __post_init__(self):
         from .io import DRIVE_FORMATS
+        from .iterate.limits import ResponseLimits
 
         set_ = object.__setattr__
         if not self.plant.has_inputs():
@@ -440,6 +452,34 @@ class RunSpec:
             _fail("damage_band", "needs damage_exponent")
         if self.drive_format not in DRIVE_FORMATS:
             _fail("drive_format", f"must be one of {list(DRIVE_FORMATS)}, got {self.drive_format!r}")
+        if self.drive0 is not None:
+            if not Path(self.drive0).is_file():
+                _fail("drive0", f"initial drive file not found: {self.drive0}")
+            set_(self, "drive0", str(Path(self.drive0).resolve()))
+        limits = ResponseLimits(self.abort_response or {})
+        if self.plant.outputs is not None:
+            limits.check_names(self.plant.outputs)
+        set_(self, "abort_response", {k: list(v) for k, v in limits.bounds.items()})
+
+    def response_limits(self):
+        """The abort limits as :class:`~dfid_fmi.iterate.limits.ResponseLimits`, or None."""
+        from .iterate.limits import ResponseLimits
+
+        return ResponseLimits(self.abort_response) if self.abort_response else None
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RunSpec":
+        """The spec :meth:`to_dict` described (validated again), e.g. from a run folder's ``run.json``."""
+        try:
+            d = dict(d)
+            parts = {"plant": PlantSpec(**d.pop("plant")), "target": TargetSpec(**d.pop("target")),
+                     "law": LawSpec(**d.pop("law")), "identification": IdentificationSpec(**d.pop("identification")),
+                     "stop": StopRule(**d.pop("stop")), "rollback": Rollback(**d.pop("rollback"))}
+            if d.get("slices"):
+                d["slices"] = tuple(tuple(x) for x in d["slices"])
+            return cls(**parts, **d)
+        except (KeyError, TypeError) as exc:
+            raise DfidConfigError(f"not a run specification written by this version: {exc}", field="spec") from None
 
     def to_dict(self) -> dict:
         """A JSON-serializable description (for summaries and content hashes)."""
@@ -464,13 +504,17 @@ class RunOutcome:
 
 
 def execute(spec: RunSpec, out_dir, *, rig=None, model=None, target=None, law=None, drive0=None,
-            keep_responses: bool = False, progress: bool = True) -> RunOutcome:
-    """Run one spec and write every output file into ``out_dir``.
+            keep_responses: bool = False, progress: bool = True, resume: bool = False,
+            overwrite: bool = False) -> RunOutcome:
+    """Run one spec and write every output file into ``out_dir`` (a :class:`~dfid_fmi.runfolder.RunFolder`).
 
-    Writes ``log.csv`` (after every test), ``drive.csv``, ``response.csv``, ``target.csv``,
-    ``model.npz``, ``drive.drv`` (with the FMU's units, when ``drive_format`` asks) and
-    ``summary.json`` (last). A rig failure mid-run keeps everything played before it
-    (status ``aborted``).
+    Before anything is played the folder is checked (writable, room for the planned files, not
+    holding another run) and so is the target (finite, plausible, long enough, with dynamic
+    content). Every completed test is then on disk before the next is played: ``tests/``, the
+    log, the best drive so far, ``state.json``. At the end: ``response.csv``, ``target.csv``,
+    ``drive.drv`` (with the FMU's units, when ``drive_format`` asks) and ``summary.json``. A rig
+    failure mid-run keeps everything played before it (status ``aborted``); Ctrl-C too (status
+    ``interrupted``, then :class:`~dfid_fmi.errors.DfidInterrupted` is raised again).
 
     Parameters
     ----------
@@ -481,33 +525,134 @@ def execute(spec: RunSpec, out_dir, *, rig=None, model=None, target=None, law=No
         spec (a campaign shares models between cases; ``dfid paper`` shares rigs, models and
         inverse designs between runs).
     drive0 : ndarray (K, M), optional
-        Initial drive (default zeros).
+        Initial drive (default: ``spec.drive0``'s file, else zeros).
     keep_responses : bool
         Keep every test's drive and response in ``outcome.result``.
     progress : bool
         Progress lines on stderr.
+    resume : bool
+        Continue the run in ``out_dir`` from its last completed test: the recorded tests are
+        replayed (not played again) and the run goes on exactly as if never interrupted.
+    overwrite : bool
+        Empty ``out_dir`` of another run's files first (else such a folder is refused).
     """
     import contextlib
     import time
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from .runfolder import RunFolder
+
+    folder = RunFolder(out_dir)
+    folder.preflight()
+    out = folder.path
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
         if rig is None:
             rig = stack.enter_context(open_rig(spec.plant))
         if target is None:
             target = load_target(spec.target, rig)
+        check_target(target, rig.outputs, rig.step_size, where=spec.target.file or f"preset {spec.target.preset}")
+        if drive0 is None and spec.drive0 is not None:
+            drive0 = _read_drive0(spec.drive0, rig, target.shape[0])
+        done = folder.claim(_fingerprint(spec, target, drive0, model, law), spec.to_dict(), resume=resume,
+                            overwrite=overwrite)
+        folder.check_space(_planned_bytes(spec, target, rig))
+        _write_target(out, rig, target)
         rig = with_noise(spec, rig, target)
+        if model is None and done:
+            model = folder.saved_model()
         if model is None:
             model = _model_for(spec, rig, target, progress)
         model.save(out / "model.npz")
         law = law or spec.law.make(rig=rig, model=model)
-        result, status, error = _iterate(spec, rig, target, law, model, drive0, out, keep_responses, progress)
+        play_rig = rig
+        if done:
+            drives, responses = folder.recorded(done)
+            play_rig = ReplayRig(rig, drives, responses, plays_after=folder.state.get("rig_plays"))
+            if progress:
+                print(f"resuming {out}: replaying {done} recorded test(s), then playing from test {done} on",
+                      file=sys.stderr, flush=True)
+        result, status, error = _iterate(spec, play_rig, target, law, model, drive0, folder, keep_responses,
+                                         progress, counter=rig)
     _write_outputs(spec, result, out)
     summary = _summary(spec, result, model, status, error, time.perf_counter() - t0)
     write_json(out / "summary.json", summary)
-    return RunOutcome(summary=summary, result=result, model=model)
+    folder.finish(summary["status"])
+    outcome = RunOutcome(summary=summary, result=result, model=model)
+    if status == "interrupted":
+        from .errors import DfidInterrupted
+
+        raise DfidInterrupted(f"{error}; best drive in {out / 'drive.csv'} — dfid run --resume {out} continues",
+                              outcome)
+    return outcome
+
+
+def check_target(target, outputs, step_size: float, *, where: str = "the target") -> None:
+    """Refuse a target no run can replay: too short, implausible values, or no dynamic content.
+
+    Raises
+    ------
+    DfidConfigError
+        Naming the file (``where``) and the channel.
+    """
+    target = np.asarray(target, dtype=np.float64)
+    if target.ndim != 2 or target.shape[0] < _MIN_TARGET_ROWS:
+        _fail("target", f"{where}: {target.shape[0] if target.ndim else 0} row(s); a DFID target needs at least "
+                        f"{_MIN_TARGET_ROWS} samples ({_MIN_TARGET_ROWS * step_size:g} s at {step_size:g} s)")
+    for j, name in enumerate(outputs):
+        col = target[:, j]
+        if not np.all(np.isfinite(col)):
+            _fail("target", f"{where}: channel {name!r} holds NaN/inf (first at row {int(np.argmax(~np.isfinite(col)))})")
+        peak = float(np.max(np.abs(col)))
+        if peak > _MAX_PLAUSIBLE:
+            _fail("target", f"{where}: channel {name!r} reaches {peak:.3g}, not a plausible measurement in any unit")
+        dyn = float(np.std(col))
+        if not dyn > 1e-9 * max(abs(float(np.mean(col))), 1e-300):
+            _fail("target", f"{where}: channel {name!r} has no dynamic content (constant {float(np.mean(col)):.6g}): "
+                            "there is nothing to replay")
+
+
+_MIN_TARGET_ROWS = 64
+_MAX_PLAUSIBLE = 1e12
+
+
+def _read_drive0(path, rig, k: int) -> np.ndarray:
+    from .io import read_timeseries
+
+    _, data, _ = read_timeseries(path, channels=rig.inputs, step_size=rig.step_size)
+    if data.shape[0] != k:
+        _fail("drive0", f"{path} has {data.shape[0]} rows but the target has {k}")
+    return data
+
+
+def _fingerprint(spec, target, drive0, model, law) -> str:
+    """Digest of what determines a run: its spec, the FMU and model files, the target, drive0, a given model/law."""
+    from .runfolder import digest
+
+    parts = [spec.to_dict(), spec.plant.path, target]
+    if spec.model is not None:
+        parts.append(Path(spec.model))
+    if drive0 is not None:
+        parts.append(np.asarray(drive0, dtype=np.float64))
+    if model is not None:
+        parts += [np.asarray(model.taps), np.asarray(model.operating_point)]
+    if law is not None:
+        parts.append(law.describe())
+    return digest(*parts)
+
+
+def _planned_bytes(spec, target, rig) -> int:
+    """Bytes a run may write: every test's drive and response, the CSVs, the model, with a margin."""
+    k = target.shape[0]
+    m, p = len(rig.inputs), len(rig.outputs)
+    per_test = k * (m + p) * 8
+    csv = k * (m + p + 2) * 26 * 2
+    return int(1.5 * ((spec.stop.max_iter + 1) * per_test + csv) + 1e6)
+
+
+def _write_target(out, rig, target) -> None:
+    from .io import write_timeseries_csv
+
+    write_timeseries_csv(out / "target.csv", rig.time(target.shape[0]), target, rig.outputs)
 
 
 def with_noise(spec: RunSpec, rig, target):
@@ -537,18 +682,34 @@ def _model_for(spec, rig, target, progress):
     return model
 
 
-def _iterate(spec, rig, target, law, model, drive0, out, keep_responses, progress):
-    from .errors import DfidAborted
+def _iterate(spec, rig, target, law, model, drive0, folder, keep_responses, progress, counter=None):
+    from .errors import DfidAborted, DfidInterrupted
     from .iterate import run_dfid
+
+    time_ = rig.time(target.shape[0])
+
+    def on_test(it, drive, response, best):
+        folder.commit(it, drive, response, best, time=time_, inputs=rig.inputs, outputs=rig.outputs,
+                      plays=getattr(counter, "plays", None))
 
     try:
         result = run_dfid(rig, target, law, model=model, drive0=drive0, stop=spec.stop, rollback=spec.rollback,
                           slices=list(spec.slices) or None, limits=spec.plant.drive_limits(),
                           damage_exponent=spec.damage_exponent, keep_responses=keep_responses,
-                          log_path=out / "log.csv", progress=progress)
-        return result, "converged" if result.converged else "not converged", ""
+                          log_path=folder.path / "log.csv", progress=progress, abort=spec.response_limits(),
+                          on_test=on_test)
+    except DfidInterrupted as exc:
+        if exc.result is None:
+            folder.finish("interrupted")
+            raise DfidInterrupted(f"{exc} — nothing to keep; dfid run --resume {folder.path} starts it again",
+                                  None) from None
+        return exc.result, "interrupted", str(exc)
     except DfidAborted as exc:
         return exc.result, "aborted", str(exc)
+    if result.stop_message:
+        return result, "aborted" if result.stop_event in (RESPONSE_LIMIT, PREDICTED_LIMIT) else "not converged", \
+            result.stop_message
+    return result, "converged" if result.converged else "not converged", ""
 
 
 def _write_outputs(spec, result, out):
@@ -581,8 +742,8 @@ def _summary(spec, result, model, status, error, wall_s) -> dict:
 def write_json(path: Path, data: dict) -> None:
     """Write ``data`` as JSON atomically (a temporary file renamed over ``path``)."""
     import json
-    import os
 
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=float))
-    os.replace(tmp, path)
+    from .files import atomic_write
+
+    text = json.dumps(data, indent=2, default=float)
+    atomic_write(path, lambda tmp: tmp.write_text(text))

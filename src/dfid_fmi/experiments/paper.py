@@ -218,11 +218,11 @@ def _execute(rig, key, p: _Plant, st: _Settings, target, law, *, drive0=None, sl
 
     case, plant, preset, method = key
     spec = RunSpec(plant=p.spec, target=TargetSpec(preset=preset, duration_s=st.duration_s, seed=0),
-                   law=_law_spec(method), stop=StopRule(max_iter=st.max_iter),
+                   law=_law_spec(method), stop=StopRule(max_iter=st.max_iter, threshold_on="nee"),
                    slices=tuple(st.intervals) if sliced else ())
     folder = p.runs_dir / re.sub(r"[^A-Za-z0-9_.-]+", "_", f"case{case}_{plant}_{preset}_{method}")
     return execute(spec, folder, rig=rig, model=p.model, target=target, law=law, drive0=drive0,
-                   keep_responses=keep, progress=False).result
+                   keep_responses=keep, progress=False, overwrite=True).result
 
 
 def _case_1(rig, plant, p: _Plant, targets, st: _Settings, runs, progress) -> list:

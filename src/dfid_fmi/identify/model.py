@@ -230,10 +230,10 @@ class LinearModel:
             arrays["learning_curve_db"] = self.learning_curve_db
         meta = {"format": "dfid-fmi LinearModel 1", "step_size": self.step_size, "inputs": list(self.inputs),
                 "outputs": list(self.outputs), "method": self.method, "quality": self.quality, "info": self.info}
-        tmp = path.with_name(path.name + ".tmp.npz")
-        np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays)
-        os.replace(tmp, path)
-        return path
+        from ..files import atomic_write
+
+        return atomic_write(path, lambda tmp: np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays),
+                            suffix=".tmp.npz")
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "LinearModel":

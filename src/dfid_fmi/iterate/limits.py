@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-__all__ = ["DriveLimits"]
+__all__ = ["DriveLimits", "ResponseLimits"]
 
 
 @numba.njit(cache=True)
@@ -87,3 +87,57 @@ class DriveLimits:
     def describe(self) -> dict:
         conv = (lambda v: v if v is None or isinstance(v, dict) else np.atleast_1d(v).tolist())  # noqa: E731
         return {"amplitude": conv(self.amplitude), "rate": conv(self.rate), "rms": conv(self.rms)}
+
+
+@dataclass(frozen=True)
+class ResponseLimits:
+    """Abort limits on the response, per output channel, as a test controller applies them.
+
+    Parameters
+    ----------
+    bounds : dict
+        ``{output: (low, high)}`` in the output's units; ``{output: m}`` means ``(-m, m)``.
+
+    A test whose response leaves ``[low, high]`` on any channel ends the run (the test is logged);
+    before each test the model's prediction of the next response is checked the same way, and a
+    drive predicted to leave the limits is not played.
+    """
+
+    bounds: dict
+
+    def __post_init__(self):
+        from ..errors import DfidConfigError
+
+        clean = {}
+        for name, value in dict(self.bounds or {}).items():
+            try:
+                lo, hi = (-abs(float(value)), abs(float(value))) if np.ndim(value) == 0 else (float(v) for v in value)
+            except (TypeError, ValueError):
+                lo = hi = float("nan")
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+                raise DfidConfigError(f"abort limit for {name!r} must be a positive number or LOW:HIGH with "
+                                      f"LOW < HIGH, got {value!r}", field="abort_response")
+            clean[str(name)] = (lo, hi)
+        object.__setattr__(self, "bounds", clean)
+
+    def check_names(self, outputs) -> None:
+        """Every limit names an output channel (else DfidConfigError naming it)."""
+        from ..errors import DfidConfigError
+
+        unknown = sorted(set(self.bounds) - set(outputs))
+        if unknown:
+            raise DfidConfigError(f"abort limit for unknown output(s) {unknown}; the outputs are {list(outputs)}",
+                                  field="abort_response")
+
+    def violation(self, response, outputs, time) -> str | None:
+        """``"y reached 0.131 at t = 3.2 s (limits -0.12 .. 0.12)"`` for the first violation, or None."""
+        for j, name in enumerate(outputs):
+            if name not in self.bounds:
+                continue
+            lo, hi = self.bounds[name]
+            col = response[:, j]
+            bad = (col < lo) | (col > hi) | ~np.isfinite(col)
+            if bad.any():
+                k = int(np.argmax(bad))
+                return f"{name} reached {col[k]:.6g} at t = {time[k]:.4g} s (limits {lo:g} .. {hi:g})"
+        return None

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["IterationLog", "INITIAL", "ROLLBACK", "STEP_HALVED", "STALLED", "UNREACHABLE", "STOP_EVENTS",
+__all__ = ["IterationLog", "INITIAL", "ROLLBACK", "STEP_HALVED", "STALLED", "UNREACHABLE", "STOP_EVENTS", "RESPONSE_LIMIT", "PREDICTED_LIMIT",
            "write_log"]
 
 #: events (each row carries a list of them)
@@ -16,17 +15,17 @@ ROLLBACK = "rollback"
 STEP_HALVED = "step halved"
 STALLED = "stalled"
 UNREACHABLE = "unreachable within the drive limits"
+RESPONSE_LIMIT = "response limit"
+PREDICTED_LIMIT = "predicted response limit"
 #: events that end a run before the threshold or max_iter
-STOP_EVENTS = (STALLED, UNREACHABLE)
+STOP_EVENTS = (STALLED, UNREACHABLE, RESPONSE_LIMIT, PREDICTED_LIMIT)
 
 
 def write_log(frame, path) -> Path:
     """Write a log DataFrame to CSV atomically (a crash never leaves half a file)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    frame.to_csv(tmp, index=False)
-    os.replace(tmp, path)
-    return path
+    from ..files import atomic_write
+
+    return atomic_write(path, lambda tmp: frame.to_csv(tmp, index=False))
 
 
 def _db(num, den) -> float:

@@ -9,9 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DfidAborted, DfidConfigError, StepError
+from ..files import defer_interrupt
+from ..errors import DfidAborted, DfidConfigError, DfidInterrupted, StepError
 from .base import UpdateLaw
-from .log import INITIAL, ROLLBACK, STALLED, STEP_HALVED, STOP_EVENTS, UNREACHABLE, IterationLog, write_log
+from .log import (INITIAL, PREDICTED_LIMIT, RESPONSE_LIMIT, ROLLBACK, STALLED, STEP_HALVED, STOP_EVENTS, UNREACHABLE,
+                  IterationLog, write_log)
 from .slices import slice_mask
 from .stopping import Rollback, StopRule
 
@@ -59,6 +61,7 @@ class DfidResult:
     responses: list = field(default_factory=list)
     drives: list = field(default_factory=list)
     events: list = field(default_factory=list)
+    stop_message: str = ""
 
     @property
     def time(self) -> np.ndarray:
@@ -197,8 +200,12 @@ class _Kept:
 class _Run:
     """The state of one DFID run (the workspace): the rig drives it, one physical test at a time."""
 
-    def __init__(self, rig, target, law, drive, *, stop, rollback, mask, limits, log, kept, progress):
+    def __init__(self, rig, target, law, drive, *, stop, rollback, mask, limits, log, kept, progress,
+                 abort=None, model=None, on_test=None):
         self.rig, self.target, self.law = rig, target, law
+        self.abort, self.model, self.on_test = abort, model, on_test
+        self.stop_message = ""
+        self.last = None            # (drive, response) of the last test
         self.stop, self.rollback, self.mask, self.limits = stop, rollback, mask, limits
         self.log, self.kept, self.progress = log, kept, progress
         self.drive, self.clip_info = self.project(drive)
@@ -237,9 +244,35 @@ class _Run:
         self.kept.add(self.it, self.drive, response)
         if self.best is None or nee < self.best[0]:
             self.best = (nee, self.it, self.drive.copy(), response.copy())
+        self.last = (self.drive, response)
+        if self.abort is not None:
+            hit = self.abort.violation(response, self.rig.outputs, self._time())
+            if hit:
+                self._end(RESPONSE_LIMIT, f"test {self.it} exceeded an abort limit: {hit}")
         self._say_row()
-        self.log.write()
+        with defer_interrupt():        # the log row and the test's files: one step, whole or not at all
+            self.log.write()
+            if self.on_test is not None:
+                self.on_test(self.it, self.drive, response, self.best)
         return error
+
+    def _time(self):
+        return self.rig.start_time + self.rig.step_size * np.arange(self.target.shape[0])
+
+    def _end(self, event, message):
+        """End the run after the last logged test, with a stop event and its reason."""
+        self.log.add_event(event)
+        self.stop_message = message
+        if self.progress:
+            print(f"  stopping: {message}", file=sys.stderr, flush=True)
+
+    def _predicted_violation(self, drive):
+        """The model's prediction of the response to ``drive`` (from the last test) against the abort limits."""
+        if self.abort is None or self.model is None or self.last is None:
+            return None
+        u_last, y_last = self.last
+        predicted = y_last + self.model.predict(drive - u_last, deviation=True)
+        return self.abort.violation(predicted, self.rig.outputs, self._time())
 
     def _say_row(self):
         if self.progress:
@@ -249,7 +282,9 @@ class _Run:
                   f"[{time.perf_counter() - self.t_start:.1f} s]", file=sys.stderr, flush=True)
 
     def finished(self) -> bool:
-        """Threshold, max_iter or patience reached (the stop event logged)."""
+        """Threshold, max_iter, patience or an abort limit reached (the stop event logged)."""
+        if self.stop_message:
+            return True
         if self.stop.passed(self.log.last, self.log.outputs, self.log.weights) or self.it >= self.stop.max_iter:
             return True
         if not self.stop.stalled(self.log.nee_history()):
@@ -292,7 +327,12 @@ class _Run:
             drive = self.drive + scale * delta
         else:
             drive = np.where(self.mask > 0, self.drive + scale * (self.mask * delta), self.drive)
-        self.drive, self.clip_info = self.project(drive)
+        drive, clip_info = self.project(drive)
+        hit = self._predicted_violation(drive)
+        if hit:
+            self._end(PREDICTED_LIMIT, f"the drive for test {self.it + 1} was not played: the model predicts {hit}")
+            return False
+        self.drive, self.clip_info = drive, clip_info
         self.log.last["wall_s"] += time.perf_counter() - t1
         self.it += 1
         return True
@@ -307,15 +347,16 @@ class _Run:
                           step_size=self.rig.step_size, start_time=self.rig.start_time,
                           threshold_db=self.stop.threshold_db, law=self.law.describe(),
                           responses=self.kept.responses, drives=self.kept.drives,
-                          events=[list(e) for e in self.log.events])
+                          events=[list(e) for e in self.log.events], stop_message=self.stop_message)
 
 
 def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_db: float = -40.0,
              max_iter: int = 50, slices=None, slice_taper_s: float = 0.2, rollback_margin_db: float = 1.0,
-             min_scale: float = 1e-3, channel_weights=None, stop_rule: str = "total", threshold_on: str = "nee",
+             min_scale: float = 1e-3, channel_weights=None, stop_rule: str = "total", threshold_on: str = "nee_dyn",
              limits=None, damage_exponent: float | None = 5.0, damage_band=None, patience: int | None = None,
              min_improvement_db: float = 0.1, keep_responses: bool = False, keep_dir=None, log_path=None,
-             progress=None, stop: StopRule | None = None, rollback: Rollback | None = None) -> DfidResult:
+             progress=None, stop: StopRule | None = None, rollback: Rollback | None = None, abort=None,
+             on_test=None) -> DfidResult:
     """Iterate a drive on a rig until the response matches the target.
 
     Each iteration is one physical test: play the drive, compute ``e = d − y``, log, stop at the
@@ -354,6 +395,15 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
         Rewrite this CSV after every test, so the log survives a crash.
     progress : bool, optional
         One line per iteration on stderr (default: when stderr is a terminal).
+    stop, rollback : StopRule, Rollback, optional
+        Replace the keyword settings above.
+    abort : ResponseLimits, optional
+        A test whose response leaves these limits ends the run (logged, event ``response limit``);
+        a drive whose response the model predicts to leave them is not played.
+    on_test : callable, optional
+        ``on_test(iteration, drive, response, best)`` after every logged test, with ``best`` =
+        (NEE [dB], iteration, drive, response) of the best test so far: where a run folder puts
+        each test on disk before the next one is played.
 
     Returns
     -------
@@ -365,6 +415,9 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     ------
     DfidAborted
         The rig failed; ``.result`` holds the result up to the last good test.
+    DfidInterrupted
+        Ctrl-C (KeyboardInterrupt); ``.result`` holds the result up to the last completed test
+        (None before the first).
     """
     target = _as_target(rig, target)
     stop = stop or StopRule(threshold_db=threshold_db, threshold_on=threshold_on, rule=stop_rule, max_iter=max_iter,
@@ -383,10 +436,21 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
                stop=stop if limits is None else stop.with_default_patience(5),
                rollback=rollback or Rollback(margin_db=rollback_margin_db, min_scale=min_scale), mask=mask,
                limits=limits, log=log, kept=_Kept(keep_responses, keep_dir if keep_responses else None),
-               progress=sys.stderr.isatty() if progress is None else progress)
-    while True:
-        error = run.play()
-        if run.finished() or not run.step(error):
-            break
+               progress=sys.stderr.isatty() if progress is None else progress, abort=abort, model=model,
+               on_test=on_test)
+    if abort is not None:
+        abort.check_names(rig.outputs)
+    try:
+        while True:
+            error = run.play()
+            if run.finished() or not run.step(error):
+                break
+    except KeyboardInterrupt:
+        if run.best is None:
+            raise DfidInterrupted("interrupted before the first test was completed", None) from None
+        log.write()
+        nee, best_it = run.best[0], run.best[1]
+        raise DfidInterrupted(f"interrupted after iteration {len(log.rows) - 1}; "
+                              f"best drive: iteration {best_it}, NEE {nee:.2f} dB", run.result()) from None
     log.write()
     return run.result()

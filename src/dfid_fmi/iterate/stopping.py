@@ -34,9 +34,11 @@ class StopRule:
     ----------
     threshold_db : float
         Stop when the NEE chosen by ``threshold_on`` is at or below it [dB] (``-inf``: never).
-    threshold_on : {"nee", "nee_dyn"}
-        The paper's NEE ``eᵀe/dᵀd`` on the target as given, or the one with the target's mean
-        removed from ``d`` (stricter when the target sits on an offset).
+    threshold_on : {"nee_dyn", "nee"}
+        ``"nee_dyn"`` (default): the NEE with the target's mean removed from ``d`` — a target
+        with little motion around an offset (a ride height) must have its motion replayed, not
+        only its offset; ``"nee"``: the paper's NEE ``eᵀe/dᵀd`` on the target as given (``dfid
+        paper`` uses it).
     rule : {"total", "every"}
         The weighted total NEE must pass, or every output channel with a positive weight.
     max_iter : int
@@ -51,7 +53,7 @@ class StopRule:
     """
 
     threshold_db: float = -40.0
-    threshold_on: str = "nee"
+    threshold_on: str = "nee_dyn"
     rule: str = "total"
     max_iter: int = 50
     damage_band: tuple | None = None

@@ -89,6 +89,23 @@ def read_fmu_description(path: str | os.PathLike):
         raise FmuLoadError(f"cannot read the model description of {path}: {exc}") from exc
 
 
+def _sweep_orphans() -> None:
+    """Remove extraction folders left by dfid processes that were killed (their pid is gone)."""
+    import re
+    import shutil
+
+    for folder in Path(tempfile.gettempdir()).glob("dfid_fmu_*_*"):
+        m = re.match(r"dfid_fmu_(\d+)_", folder.name)
+        if not m or int(m.group(1)) == os.getpid():
+            continue
+        try:
+            os.kill(int(m.group(1)), 0)
+        except ProcessLookupError:
+            shutil.rmtree(folder, ignore_errors=True)
+        except (PermissionError, OSError):
+            pass                                   # alive (another user's), or not ours to judge
+
+
 def extract_fmu(path: Path) -> tuple[str, str | None]:
     """``(folder, temporary folder or None)``: the extracted FMU (a folder FMU is used in place).
 
@@ -96,7 +113,8 @@ def extract_fmu(path: Path) -> tuple[str, str | None]:
     """
     if path.is_dir():
         return str(path), None
-    tmpdir = tempfile.mkdtemp(prefix="dfid_fmu_")
+    _sweep_orphans()
+    tmpdir = tempfile.mkdtemp(prefix=f"dfid_fmu_{os.getpid()}_")
     with zipfile.ZipFile(path) as zf:
         zf.extractall(tmpdir)
     return tmpdir, tmpdir

@@ -1,0 +1,238 @@
+"""Iterating with a rig outside dfid: a physical test controller, or any program, one test at a time.
+
+All state lives in the folder (a :class:`~dfid_fmi.runfolder.RunFolder`), so hours or days may
+pass between tests::
+
+    dfid iterate init --target T.csv --model M.npz --out DIR     # writes DIR/drive_0000.csv
+    (play it on the rig, measure the response)
+    dfid iterate next DIR --response R.csv                       # logs it, writes DIR/drive_0001.csv
+    ...
+    dfid iterate status DIR                                      # the log so far, what comes next
+    dfid iterate run DIR --rig-command "play {drive} {response}" # or let a program be the rig
+
+Every step replays the recorded tests through the same loop, update law and log as ``dfid run``
+(:class:`~dfid_fmi.rig.replay.ReplayRig`): the drive asked for next is exactly the one ``dfid
+run`` would play after those tests.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DfidConfigError, DfidInterrupted, ResponseNeeded, RunFolderError
+from .files import atomic_save_npy, atomic_write
+from .runfolder import RunFolder, digest
+
+__all__ = ["iterate_init", "iterate_next", "iterate_status", "iterate_with_command"]
+
+_PENDING = "pending.json"
+
+
+def _drive_name(n: int, fmt: str) -> str:
+    return f"drive_{n:04d}.{'drv' if fmt.startswith('drv') else 'csv'}"
+
+
+def iterate_init(target, model, out_dir, *, law="adaptive-frf", law_options=None, threshold_db: float = -40.0,
+                 threshold_on: str = "nee_dyn", max_iter: int = 50, drive0=None, drive_format: str = "csv",
+                 abort_response=None, overwrite: bool = False, progress: bool = True) -> dict:
+    """Start an external-rig iteration in ``out_dir``: check everything, write the first drive.
+
+    Parameters
+    ----------
+    target : path
+        Target file (CSV with ``time`` first, or RPC III .rsp); its channels are the outputs.
+    model : path
+        The :class:`~dfid_fmi.identify.LinearModel` (.npz) of the rig (``dfid identify``).
+    out_dir : path
+        The folder that holds the iteration (refused if it holds another run).
+    law, law_options : str, dict
+        The update law and its options (as ``dfid run --method``).
+    threshold_db, threshold_on, max_iter
+        The stop rule.
+    drive0 : path, optional
+        First drive (default: zeros, the rig at rest).
+    drive_format : {"csv", "drv", "drv-int16"}
+        Format of the drive files written for the rig.
+    abort_response : dict, optional
+        ``{output: limit}``: a drive the model predicts to leave it is not written; a response
+        leaving it ends the iteration.
+
+    Returns
+    -------
+    dict
+        What :func:`iterate_status` returns.
+    """
+    from .identify import LinearModel
+    from .io import DRIVE_FORMATS, read_timeseries
+    from .iterate.limits import ResponseLimits
+    from .iterate.stopping import StopRule
+    from .spec import LawSpec, check_target
+
+    if drive_format not in DRIVE_FORMATS:
+        raise DfidConfigError(f"drive_format must be one of {list(DRIVE_FORMATS)}, got {drive_format!r}",
+                              field="drive_format")
+    for path, what in ((target, "target"), (model, "model")):
+        if not Path(path).is_file():
+            raise DfidConfigError(f"{what} file not found: {path}", field=what)
+    t, d, names = read_timeseries(target)
+    m = LinearModel.load(model)
+    if tuple(m.outputs) != tuple(names):
+        raise DfidConfigError(f"the model {model} maps to outputs {list(m.outputs)} but the target {target} has "
+                              f"channels {list(names)}", field="target")
+    if abs(float(t[1] - t[0]) - m.step_size) > 1e-6 * m.step_size:
+        raise DfidConfigError(f"the target {target} has a time step of {t[1] - t[0]:g} s but the model's is "
+                              f"{m.step_size:g} s", field="target")
+    check_target(d, names, m.step_size, where=str(target))
+    u0 = None
+    if drive0 is not None:
+        _, u0, _ = read_timeseries(drive0, channels=m.inputs, step_size=m.step_size)
+        if u0.shape[0] != d.shape[0]:
+            raise DfidConfigError(f"{drive0} has {u0.shape[0]} rows but the target has {d.shape[0]}", field="drive0")
+    stop = StopRule(threshold_db=threshold_db, threshold_on=threshold_on, max_iter=max_iter)
+    limits = ResponseLimits(abort_response or {})
+    limits.check_names(names)
+    law_spec = LawSpec(law, dict(law_options or {}))
+    description = {"kind": "external rig", "target": str(Path(target).resolve()), "model": str(Path(model).resolve()),
+                   "law": {"name": law_spec.name, "options": law_spec.options}, "stop": stop.__dict__,
+                   "drive_format": drive_format, "abort_response": {k: list(v) for k, v in limits.bounds.items()},
+                   "start_time": float(t[0])}
+    folder = RunFolder(out_dir)
+    folder.claim(digest(description, d, m.taps, u0 if u0 is not None else 0), description, overwrite=overwrite)
+    from .io import write_timeseries_csv
+
+    write_timeseries_csv(folder.path / "target.csv", t, d, names)
+    m.save(folder.path / "model.npz")
+    if u0 is not None:
+        atomic_save_npy(folder.path / "drive0.npy", u0)
+    return _advance(folder, None, progress=progress)
+
+
+def _load(folder: RunFolder):
+    """(description, target, time, model, drive0) of the iteration in ``folder``."""
+    from .identify import LinearModel
+    from .io import read_timeseries
+
+    run = folder.read_json("run.json")
+    if run.get("spec", {}).get("kind") != "external rig":
+        raise RunFolderError(f"{folder.path} holds no external-rig iteration (dfid iterate init makes one)",
+                             field="folder")
+    spec = run["spec"]
+    t, d, _ = read_timeseries(folder.path / "target.csv")
+    model = LinearModel.load(folder.path / "model.npz")
+    u0 = np.load(folder.path / "drive0.npy") if (folder.path / "drive0.npy").is_file() else None
+    return spec, d, t, model, u0
+
+
+def _advance(folder: RunFolder, rig, *, progress: bool = True) -> dict:
+    """Replay the recorded tests through the loop; write the next drive (rig None) or play on ``rig``."""
+    from .iterate import run_dfid
+    from .iterate.limits import ResponseLimits
+    from .iterate.stopping import StopRule
+    from .rig.replay import ReplayRig
+    from .spec import LawSpec, write_json
+
+    spec, target, t, model, u0 = _load(folder)
+    done = folder.reopen()
+    drives, responses = folder.recorded(done)
+    replay = ReplayRig(rig, drives, responses, inputs=model.inputs, outputs=model.outputs,
+                       step_size=model.step_size, start_time=float(t[0]))
+    law = LawSpec(spec["law"]["name"], spec["law"]["options"]).make(model=model)
+    limits = ResponseLimits(spec["abort_response"]) if spec["abort_response"] else None
+
+    def on_test(it, drive, response, best):
+        folder.commit(it, drive, response, best, time=t, inputs=model.inputs, outputs=model.outputs)
+
+    (folder.path / _PENDING).unlink(missing_ok=True)
+    try:
+        result = run_dfid(replay, target, law, model=model, drive0=u0, stop=StopRule(**spec["stop"]), abort=limits,
+                          log_path=folder.path / "log.csv", on_test=on_test, progress=False)
+    except ResponseNeeded as need:
+        from .io import write_timeseries
+
+        name = _drive_name(need.test, spec["drive_format"])
+        write_timeseries(folder.path / name, t, need.drive, model.inputs,
+                         datatype="int16" if spec["drive_format"] == "drv-int16" else "float")
+        folder.tests.mkdir(exist_ok=True)
+        atomic_save_npy(folder.tests / f"pending_drive_{need.test:04d}.npy", need.drive)
+        pending = json.dumps({"test": need.test, "drive": name})
+        atomic_write(folder.path / _PENDING, lambda tmp: tmp.write_text(pending))
+        folder.finish(f"waiting for the response to test {need.test}")
+        status = iterate_status(folder.path)
+        if progress:
+            print(f"play {folder.path / name} on the rig, then: dfid iterate next {folder.path} --response "
+                  "RESPONSE.csv (or .rsp)", file=sys.stderr)
+        return status
+    except DfidInterrupted:
+        raise
+    status = "converged" if result.converged else "not converged"
+    if result.stop_event:
+        status += f"; {result.stop_event}"
+    summary = {"status": status, "error": result.stop_message, "method": spec["law"]["name"], "law": result.law,
+               "iterations_played": int(len(result.log) - 1), "iterations_to_threshold": result.iterations_to_threshold,
+               "best_iteration": result.best_iteration, "best_nee_db": result.best_nee_db,
+               "best_nee_dyn_db": float(result.log["nee_dyn_db"].iloc[result.best_iteration])}
+    result.save(folder.path)
+    write_json(folder.path / "summary.json", summary)
+    folder.finish(status)
+    if progress:
+        print(f"done: {status}; best drive (iteration {result.best_iteration}, NEE "
+              f"{result.log['nee_dyn_db'].iloc[result.best_iteration]:.2f} dB with the target mean removed) in "
+              f"{folder.path / 'drive.csv'}; no further test needed", file=sys.stderr)
+    return iterate_status(folder.path)
+
+
+def iterate_next(out_dir, response, *, progress: bool = True) -> dict:
+    """Record the measured response to the pending drive, then write the next drive (or finish).
+
+    Raises
+    ------
+    RunFolderError
+        No drive is waiting for a response (the iteration finished, or was never started).
+    TimeSeriesError
+        The response file does not fit the drive: channels, step, length, NaN (nothing is recorded).
+    """
+    from .io import read_response
+
+    folder = RunFolder(out_dir)
+    spec, target, t, model, _ = _load(folder)
+    pending = folder.read_json(_PENDING)
+    if not pending:
+        state = folder.read_json("state.json")
+        raise RunFolderError(f"{folder.path}: no drive is waiting for a response (status: {state.get('status')})",
+                             field="response")
+    n = int(pending["test"])
+    drive = np.load(folder.tests / f"pending_drive_{n:04d}.npy")
+    y = read_response(response, model.outputs, model.step_size, drive.shape[0])
+    folder.record(n, drive, y)
+    (folder.tests / f"pending_drive_{n:04d}.npy").unlink(missing_ok=True)
+    return _advance(folder, None, progress=progress)
+
+
+def iterate_with_command(out_dir, command: str, *, timeout_s: float | None = None, progress: bool = True) -> dict:
+    """Go on with the iteration in ``out_dir``, playing every test through an external program."""
+    from .rig.command import CommandRig
+
+    folder = RunFolder(out_dir)
+    _, _, t, model, _ = _load(folder)
+    rig = CommandRig(command, model.inputs, model.outputs, model.step_size, folder.path / "rig",
+                     start_time=float(t[0]), timeout_s=timeout_s)
+    return _advance(folder, rig, progress=progress)
+
+
+def iterate_status(out_dir) -> dict:
+    """The iteration's log, its best test and what comes next."""
+    import pandas as pd
+
+    folder = RunFolder(out_dir)
+    state = folder.read_json("state.json")
+    if not state:
+        raise RunFolderError(f"{folder.path} holds no iteration (dfid iterate init makes one)", field="folder")
+    log = pd.read_csv(folder.path / "log.csv") if (folder.path / "log.csv").is_file() else pd.DataFrame()
+    pending = folder.read_json(_PENDING)
+    return {"folder": str(folder.path), "status": state.get("status"), "completed_tests": state.get("completed_tests", 0),
+            "best_iteration": state.get("best_iteration"), "best_nee_db": state.get("best_nee_db"),
+            "next_drive": str(folder.path / pending["drive"]) if pending else None, "log": log}
