@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DfidConfigError, DfidInterrupted, ResponseNeeded, RunFolderError
+from .errors import DfidConfigError, ResponseNeeded, RunFolderError
 from .files import atomic_save_npy, atomic_write
 from .runfolder import RunFolder, digest
 
@@ -166,8 +166,6 @@ def _advance(folder: RunFolder, rig, *, progress: bool = True) -> dict:
             print(f"play {folder.path / name} on the rig, then: dfid iterate next {folder.path} --response "
                   "RESPONSE.csv (or .rsp)", file=sys.stderr)
         return status
-    except DfidInterrupted:
-        raise
     status = "converged" if result.converged else "not converged"
     if result.stop_event:
         status += f"; {result.stop_event}"
