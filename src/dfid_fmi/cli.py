@@ -523,10 +523,14 @@ def main(argv=None) -> int:
 #: propagated but printed as "Exception ignored in ..." with a traceback, and lost (measured: llvmlite's
 #: ``__del__``, numba's type-disposal weakref callback)
 _FINALIZERS = ("__del__", "_on_type_disposal", "_remove", "callback")
+#: packages whose Python code runs as callbacks from C (llvmlite's object-cache notification during numba
+#: compilation, measured): an exception there is printed and lost too
+_CALLBACK_PACKAGES = ("/llvmlite/", "/numba/")
 
 
 def _sigint(signum, frame):
-    """Ctrl-C: KeyboardInterrupt, but never inside a finalizer — there it is delivered again 50 ms later."""
+    """Ctrl-C: KeyboardInterrupt, but never inside a finalizer or a C callback — there it is delivered again
+    50 ms later, until it lands in ordinary code."""
     import os
     import threading
 
@@ -534,7 +538,7 @@ def _sigint(signum, frame):
     for _ in range(6):
         if f is None:
             break
-        if f.f_code.co_name in _FINALIZERS:
+        if f.f_code.co_name in _FINALIZERS or any(part in f.f_code.co_filename for part in _CALLBACK_PACKAGES):
             threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
             return
         f = f.f_back
