@@ -127,7 +127,7 @@ def _load(folder: RunFolder):
     return spec, d, t, model, u0
 
 
-def _advance(folder: RunFolder, rig, *, progress: bool = True) -> dict:
+def _advance(folder: RunFolder, rig, *, progress: bool = True, new_record: bool = False) -> dict:
     """Replay the recorded tests through the loop; write the next drive (rig None) or play on ``rig``."""
     from .iterate import run_dfid
     from .iterate.limits import ResponseLimits
@@ -143,7 +143,11 @@ def _advance(folder: RunFolder, rig, *, progress: bool = True) -> dict:
     law = LawSpec(spec["law"]["name"], spec["law"]["options"]).make(model=model)
     limits = ResponseLimits(spec["abort_response"]) if spec["abort_response"] else None
 
+    first_new = done - 1 if new_record else done        # tests before it are committed already
+
     def on_test(it, drive, response, best):
+        if it < first_new:
+            return
         folder.commit(it, drive, response, best, time=t, inputs=model.inputs, outputs=model.outputs)
 
     (folder.path / _PENDING).unlink(missing_ok=True)
@@ -207,7 +211,7 @@ def iterate_next(out_dir, response, *, progress: bool = True) -> dict:
     y = read_response(response, model.outputs, model.step_size, drive.shape[0])
     folder.record(n, drive, y)
     (folder.tests / f"pending_drive_{n:04d}.npy").unlink(missing_ok=True)
-    return _advance(folder, None, progress=progress)
+    return _advance(folder, None, progress=progress, new_record=True)
 
 
 def iterate_with_command(out_dir, command: str, *, timeout_s: float | None = None, progress: bool = True) -> dict:

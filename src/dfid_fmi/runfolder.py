@@ -71,6 +71,11 @@ def _differences(old, new, prefix="") -> list:
     return [] if old == new else [f"{prefix[:-1]} ({old!r} there, {new!r} now)"]
 
 
+def _what_differs(old_run: dict, description: dict) -> str:
+    diff = _differences(old_run.get("spec", {}), description) or ["the FMU, target, drive0 or model contents"]
+    return "; ".join(diff[:5])
+
+
 class RunFolder:
     """The output folder of one run (see the module docstring)."""
 
@@ -79,6 +84,7 @@ class RunFolder:
         self.tests = self.path / "tests"
         self.fingerprint = None
         self.state: dict = {}
+        self._digests: dict = {}            # name -> (stat key, sha256): unchanged files are not re-read
 
     # ------------------------------------------------------------------ before the first test
 
@@ -144,15 +150,13 @@ class RunFolder:
             if not old:
                 raise RunFolderError(f"nothing to resume in {self.path}: it holds no run.json", field="resume")
             if old.get("fingerprint") != fingerprint:
-                diff = _differences(old.get("spec", {}), description) or ["the FMU, target, drive0 or model contents"]
                 raise RunFolderError(f"{self.path} holds another run; cannot resume it with these settings: differs "
-                                     f"in {'; '.join(diff[:5])}", field="resume")
+                                     f"in {_what_differs(old, description)}", field="resume")
             self.state = self.read_json("state.json")
             return int(self.state.get("completed_tests", 0))
         elif self.holds_run():
             if old and old.get("fingerprint") != fingerprint:
-                diff = _differences(old.get("spec", {}), description) or ["the FMU, target, drive0 or model contents"]
-                what = f"another run (differs in {'; '.join(diff[:5])})"
+                what = f"another run (differs in {_what_differs(old, description)})"
             elif old:
                 status = self.read_json("state.json").get("status", "unknown")
                 what = f"a run of the same settings (status: {status}); --resume {self.path} continues it"
@@ -235,8 +239,16 @@ class RunFolder:
         self.state["status"] = status
         self._write_state()
 
+    def _file_digest(self, name: str) -> str:
+        path = self.path / name
+        st = path.stat()
+        key = (st.st_size, st.st_mtime_ns, st.st_ino)     # every write is a new file (atomic rename)
+        if self._digests.get(name, (None,))[0] != key:
+            self._digests[name] = (key, digest(path))
+        return self._digests[name][1]
+
     def _write_state(self) -> None:
-        self.state["files"] = {name: digest(self.path / name) for name in _TRACKED if (self.path / name).is_file()}
+        self.state["files"] = {name: self._file_digest(name) for name in _TRACKED if (self.path / name).is_file()}
         text = json.dumps(self.state, indent=2)
         atomic_write(self.path / "state.json", lambda tmp: tmp.write_text(text))
 

@@ -688,7 +688,11 @@ def _iterate(spec, rig, target, law, model, drive0, folder, keep_responses, prog
 
     time_ = rig.time(target.shape[0])
 
+    done = folder.state.get("completed_tests", 0)
+
     def on_test(it, drive, response, best):
+        if it < done:
+            return                           # a replayed test: on disk and in the state already
         folder.commit(it, drive, response, best, time=time_, inputs=rig.inputs, outputs=rig.outputs,
                       plays=getattr(counter, "plays", None))
 
@@ -713,11 +717,9 @@ def _iterate(spec, rig, target, law, model, drive0, folder, keep_responses, prog
 
 
 def _write_outputs(spec, result, out):
-    from .io import write_timeseries_csv
     from .rpc import write_rpc
 
-    result.save(out)
-    write_timeseries_csv(out / "target.csv", result.time, result.target, result.outputs)
+    result.save(out)                                   # target.csv was written before the first test
     if spec.drive_format != "csv":
         units = spec.plant.units()
         write_rpc(out / "drive.drv", result.time, result.drive, result.inputs, [units.get(n, "") for n in result.inputs],

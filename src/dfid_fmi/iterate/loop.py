@@ -257,7 +257,7 @@ class _Run:
         return error
 
     def _time(self):
-        return self.rig.start_time + self.rig.step_size * np.arange(self.target.shape[0])
+        return self.rig.time(self.target.shape[0])
 
     def _end(self, event, message):
         """End the run after the last logged test, with a stop event and its reason."""
