@@ -5,7 +5,8 @@ Layout of ``DIR`` (every file written atomically, see :mod:`dfid_fmi.files`)::
     run.json        what run this is: its fingerprint and its specification (written first)
     tests/          drive_0000.npy, response_0000.npy, ... : every completed test, exactly
     log.csv         one row per completed test
-    drive.csv       the best drive so far, response.csv its response
+    drive.csv       the best drive so far, response.csv its response (rewritten at most once a second
+                    while tests come faster; exact at the end, and the best test's files are in tests/)
     model.npz       the model the law runs on; target.csv the target
     state.json      the commit record: tests completed, best test, status, digests of the files
     summary.json    written when the run ends (status converged / not converged / interrupted / aborted)
@@ -21,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import time as _time
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +36,10 @@ FORMAT = "dfid-fmi run folder 1"
 #: every file a run writes into its folder (besides ``tests/``)
 OUTPUT_FILES = ("run.json", "state.json", "log.csv", "drive.csv", "response.csv", "target.csv", "model.npz",
                 "drive.drv", "summary.json", "report.html")
+#: the best drive's CSV files are rewritten at most this often [s] (a CSV of a long record takes ~0.1 s to
+#: write: nothing next to a physical test, but 2.5x the wall time of ``dfid paper``'s simulated tests);
+#: the best test's drive is in tests/ at every commit, and state.json names it
+CSV_INTERVAL_S = 1.0
 #: files whose digests state.json keeps (a report checks them)
 _TRACKED = ("log.csv", "drive.csv", "response.csv", "target.csv", "model.npz", "drive.drv", "summary.json")
 
@@ -85,6 +91,7 @@ class RunFolder:
         self.fingerprint = None
         self.state: dict = {}
         self._digests: dict = {}            # name -> (stat key, sha256): unchanged files are not re-read
+        self._best_unwritten, self._csv_at = False, -float("inf")
 
     # ------------------------------------------------------------------ before the first test
 
@@ -206,9 +213,12 @@ class RunFolder:
         self.tests.mkdir(exist_ok=True)
         atomic_save_npy(self.tests / f"drive_{it:04d}.npy", drive)
         atomic_save_npy(self.tests / f"response_{it:04d}.npy", response)
-        if best[1] == it:
+        self._best_unwritten = self._best_unwritten or best[1] == it
+        now = _time.monotonic()
+        if self._best_unwritten and now - self._csv_at >= CSV_INTERVAL_S:
             write_timeseries_csv(self.path / "drive.csv", time, best[2], inputs)
             write_timeseries_csv(self.path / "response.csv", time, best[3], outputs)
+            self._best_unwritten, self._csv_at = False, now
         self.state.update(completed_tests=it + 1, best_iteration=int(best[1]), best_nee_db=float(best[0]))
         if plays is not None:
             self.state["rig_plays"] = int(plays)
