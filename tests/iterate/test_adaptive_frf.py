@@ -15,7 +15,8 @@ def _scaled(model, gain):
 @pytest.mark.parametrize("update", ["lsq", "broyden"])
 def test_learning_from_the_tests_beats_a_wrong_model(update, linear_rig, model, target):
     wrong = _scaled(model, 2.0)           # twice the gain: the plain inverse halves the error per test
-    runs = {u: run_dfid(linear_rig, target, AdaptiveInverseFRF(update=u), model=wrong, max_iter=8,
+    # the secant update alone (depth=0: no Anderson acceleration, which has its own test below)
+    runs = {u: run_dfid(linear_rig, target, AdaptiveInverseFRF(update=u, depth=0), model=wrong, max_iter=8,
                         threshold_db=-60, threshold_on="nee_dyn") for u in ("none", update)}
     plain, learned = (runs[u].log["nee_dyn_db"].to_numpy() for u in ("none", update))
     assert learned[4] < plain[4] - 10          # after four tests the learned model is far ahead
@@ -41,3 +42,26 @@ def test_bad_update_option():
 
     with pytest.raises(DfidConfigError, match="update must be"):
         AdaptiveInverseFRF(update="magic")
+
+
+def test_the_windowed_anderson_acceleration_saves_tests_on_a_nonlinear_plant():
+    """Quarter car on a pad (bump stop, asymmetric damper), identified as `dfid run` does: with the
+    acceleration (default depth 5) fewer tests to -40 dB than the secant update alone (measured 8 vs 12)."""
+    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    rig = zoo_rig("quarter-car-pad")
+    target = zoo_targets("quarter-car-pad")["paper-like"]
+    model = identify_model(IdentificationSpec(), rig, target, progress=False)
+    tests = {depth: run_dfid(rig, target, AdaptiveInverseFRF(depth=depth), model=model, max_iter=15,
+                             threshold_db=-40).iterations_to_threshold for depth in (0, 5)}
+    assert tests[5] is not None and (tests[0] is None or tests[5] < tests[0])
+
+
+def test_acceleration_options_are_checked():
+    from dfid_fmi.errors import DfidConfigError
+
+    with pytest.raises(DfidConfigError, match="depth"):
+        AdaptiveInverseFRF(depth=-1)
+    with pytest.raises(DfidConfigError, match="window_s"):
+        AdaptiveInverseFRF(window_s=0.0)

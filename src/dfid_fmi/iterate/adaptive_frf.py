@@ -26,6 +26,16 @@ Three details the plain inverse FRF gets wrong on long records (measured; see RE
   running on above it where the model is not measured;
 * the correction is faded in over the first ``edge_s`` seconds (and out over the last), so drive
   row 0 stays at rest: the rig starts from rest, and a step at row 0 is in every test.
+
+On top of the FRF's secant update, the step is accelerated across tests (``depth`` > 0, default
+5): Anderson's type-II acceleration (Anderson 1965; Walker & Ni 2011) of the fixed-point iteration
+``u ← u + L(e)``. With the last ``depth`` tests' differences ΔU_j = u_k − u_j, ΔE_j = e_k − e_j
+(secant pairs of the plant along the trajectory, time-varying ones included), γ minimizes
+‖e_k − ΔE γ‖ and the next drive is u* + L(e*), u* = u_k − ΔU γ, e* = e_k − ΔE γ. γ is fitted
+per Hann window of ``window_s`` (50 % overlap, a partition of unity) and blended in time, so the
+extrapolation follows a plant whose local gain changes along the record (end stops engaging, a
+damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 85 tests over the 18
+cells instead of 108 without it, and no cell needing more.
 """
 
 from __future__ import annotations
@@ -58,6 +68,16 @@ def _inner_taper(f, band_hz, fraction: float) -> np.ndarray:
     return w
 
 
+def _hann_partition(k: int, n_win: int) -> np.ndarray:
+    """``n_win`` Hann windows over ``k`` rows with 50 % overlap, normalized to sum to 1 at every row."""
+    if n_win <= 1:
+        return np.ones((1, k))
+    hop = (k - 1) / (n_win - 1)
+    x = (np.arange(k)[None, :] - hop * np.arange(n_win)[:, None]) / hop
+    w = np.where(np.abs(x) < 1, 0.5 + 0.5 * np.cos(np.pi * x), 0.0)
+    return w / w.sum(axis=0, keepdims=True)
+
+
 class AdaptiveInverseFRF(UpdateLaw):
     """Regularized inverse-FRF step on an FRF refined from every test (multi-secant least squares).
 
@@ -84,12 +104,17 @@ class AdaptiveInverseFRF(UpdateLaw):
         Width of the frequency smoothing of the secant update [Hz].
     edge_s : float
         Fade-in (and fade-out) of the correction at the record's ends [s].
+    depth : int
+        Past tests in the Anderson acceleration (0: none; default 5).
+    window_s : float or None
+        Length of the windows γ is fitted over [s] (default 4; None: one γ for the record).
     """
 
     name = "adaptive-frf"
 
     def __init__(self, step: float = 1.0, epsilon: float = 1e-6, band_hz="model", taper_fraction: float = 0.1,
-                 update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1):
+                 update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1, depth: int = 5,
+                 window_s: float | None = 4.0):
         super().__init__()
         self.step = check_step(step, self.name)
         for name, value, ok in (("epsilon", epsilon, epsilon > 0), ("taper_fraction", taper_fraction,
@@ -105,6 +130,11 @@ class AdaptiveInverseFRF(UpdateLaw):
             raise DfidConfigError(f"adaptive-frf: update must be 'broyden', 'lsq' or 'none', got {update!r}",
                                   field="update")
         self.update, self.smooth_hz, self.edge_s = update, float(smooth_hz), float(edge_s)
+        if isinstance(depth, bool) or not isinstance(depth, (int, np.integer)) or depth < 0:
+            raise DfidConfigError(f"adaptive-frf: depth must be an integer >= 0, got {depth!r}", field="depth")
+        if window_s is not None and not (np.isfinite(window_s) and window_s > 0):
+            raise DfidConfigError(f"adaptive-frf: window_s must be > 0 or None, got {window_s!r}", field="window_s")
+        self.depth, self.window_s = int(depth), None if window_s is None else float(window_s)
 
     def _setup(self, model, target):
         k = target.shape[0]
@@ -122,6 +152,9 @@ class AdaptiveInverseFRF(UpdateLaw):
             ramp = 0.5 - 0.5 * np.cos(np.pi * np.arange(n_edge) / n_edge)
             fade[:n_edge], fade[k - n_edge:] = ramp, ramp[::-1]
         self.fade = fade[:, None]
+        n_win = 1 if self.window_s is None else max(1, int(round(2 * k * model.step_size / self.window_s)) - 1)
+        self.windows = _hann_partition(k, n_win)                                # (W, K), Σ_w = 1
+        self.history = []                                                      # (drive, error) of recent tests
         self.target = target
         self.previous = None                                                   # (U, Y) spectra of the last test
         self.updates = 0
@@ -131,6 +164,7 @@ class AdaptiveInverseFRF(UpdateLaw):
 
     def reset_memory(self):
         self.previous = None
+        self.history = []
 
     def _secant(self, du, dy):
         """Broyden update of Ĥ from the spectra of the last drive and response changes."""
@@ -170,8 +204,30 @@ class AdaptiveInverseFRF(UpdateLaw):
         eye = np.eye(self.h.shape[2])[None]
         return np.linalg.solve(hh @ self.h + self.epsilon * sig ** 2 * eye, hh @ e_f[:, :, None])[:, :, 0]
 
-    def correction(self, drive, error):
+    def _step_for(self, error):
+        """β L(e): the regularized inverse step on the current Ĥ, in band, faded at the ends."""
         k = error.shape[0]
+        du_f = self._inverse_step(np.fft.rfft(error, n=self.n_fft, axis=0)) * self.weight[:, None]
+        return self.step * np.fft.irfft(du_f, n=self.n_fft, axis=0)[:k] * self.fade
+
+    def _anderson(self, drive, error):
+        """(u*, e*): the drive and error extrapolated from the recent tests, γ fitted per window."""
+        self.history = (self.history + [(drive.copy(), error.copy())])[-(self.depth + 1):]
+        if len(self.history) < 2:
+            return drive, error
+        du = np.stack([drive - u for u, _ in self.history[:-1]], -1)          # (K, M, m)
+        de = np.stack([error - e for _, e in self.history[:-1]], -1)          # (K, P, m)
+        m = du.shape[-1]
+        gram = np.einsum("kpi,kpj->kij", de, de)                               # per-sample contributions
+        rhs = np.einsum("kpi,kp->ki", de, error)
+        gamma = np.zeros((error.shape[0], m))
+        for phi in self.windows:
+            a = np.einsum("k,kij->ij", phi, gram)
+            g = np.linalg.solve(a + (1e-6 * np.trace(a) + 1e-300) * np.eye(m), phi @ rhs)
+            gamma += phi[:, None] * g[None, :]
+        return drive - np.einsum("kmi,ki->km", du, gamma), error - np.einsum("kpi,ki->kp", de, gamma)
+
+    def correction(self, drive, error):
         response = self.target - error
         u_f = np.fft.rfft(drive, n=self.n_fft, axis=0)
         y_f = np.fft.rfft(response, n=self.n_fft, axis=0)
@@ -179,11 +235,14 @@ class AdaptiveInverseFRF(UpdateLaw):
             update = self._secant if self.update == "broyden" else self._least_squares
             update(u_f - self.previous[0], y_f - self.previous[1])
         self.previous = (u_f, y_f)
-        du_f = self._inverse_step(np.fft.rfft(error, n=self.n_fft, axis=0)) * self.weight[:, None]
-        return self.step * np.fft.irfft(du_f, n=self.n_fft, axis=0)[:k] * self.fade
+        if self.depth == 0:
+            return self._step_for(error)
+        u_star, e_star = self._anderson(drive, error)
+        return u_star - drive + self._step_for(e_star)
 
     def describe(self):
         return {**super().describe(), "epsilon": self.epsilon,
                 "band_used_hz": None if self.band_used_hz is None else [float(b) for b in self.band_used_hz],
-                "update": self.update, "smooth_hz": self.smooth_hz, "edge_s": self.edge_s,
+                "update": self.update, "smooth_hz": self.smooth_hz, "edge_s": self.edge_s, "depth": self.depth,
+                "window_s": self.window_s,
                 "secant_updates": int(getattr(self, "updates", 0))}
