@@ -10,7 +10,8 @@ at any point resumes to the same results. Every entry is validated on load, with
 
 File format (see ``examples/campaign_paper.toml``)::
 
-    [campaign]            name, threshold_db (-40), threshold_on ("nee" | "nee_dyn"), stop_rule
+    [campaign]            name, threshold_db (-40), threshold_on ("nee_dyn" | "nee"), accept ("rms_pct<=5,
+                          psd_db<=1.5,..."), accept_mode ("instead" | "and"), stop_rule
                           ("total" | "every"), max_iter (50), patience, damage_band, damage_exponent,
                           rollback_margin_db, min_scale, slices ([[t0, t1], ...]), noise_db,
                           noise_seed, drive_format ("csv" | "drv" | "drv-int16"),
@@ -55,7 +56,7 @@ __all__ = ["CampaignError", "Campaign", "CaseSpec", "load_campaign", "run_campai
 _RUN_KEYS = {"slices", "noise_db", "noise_seed", "damage_exponent", "drive_format", "abort_response"}
 _STOP_KEYS = {"threshold_db": "threshold_db", "threshold_on": "threshold_on", "stop_rule": "rule",
               "max_iter": "max_iter", "patience": "patience", "damage_band": "damage_band",
-              "min_improvement_db": "min_improvement_db"}
+              "min_improvement_db": "min_improvement_db", "accept": "accept", "accept_mode": "accept_mode"}
 _ROLLBACK_KEYS = {"rollback_margin_db": "margin_db", "min_scale": "min_scale"}
 
 

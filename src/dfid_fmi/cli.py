@@ -170,7 +170,8 @@ def _run_spec(args):
 
     target = TargetSpec(file=args.target, resample=args.resample)
     stop = StopRule(threshold_db=args.threshold_db, threshold_on=args.threshold_on, rule=args.stop_rule,
-                    max_iter=args.max_iter, patience=args.patience,
+                    max_iter=args.max_iter, patience=args.patience, accept=args.accept,
+                    accept_mode="and" if args.accept_and_threshold else "instead",
                     damage_band=_parse_range(args.damage_band, "--damage-band", "A:B"))
     law_options = {} if args.step is None else {"step": args.step}
     return RunSpec(plant=_plant_spec(args, outputs=args.output or target.columns()), target=target,
@@ -221,11 +222,17 @@ def _cmd_run(args) -> int:
         spec, out = _run_spec(args), args.out
     outcome = execute(spec, out, progress=True, resume=bool(args.resume), overwrite=args.overwrite)
     s = outcome.summary
-    reached = (f"{s['threshold_db']:g} dB reached at iteration {s['iterations_to_threshold']}"
-               if s["iterations_to_threshold"] is not None else f"threshold {s['threshold_db']:g} dB not reached")
+    goal = (f"the acceptance rule{' and ' + format(s['threshold_db'], 'g') + ' dB' if spec.stop.accept_mode == 'and' else ''}"
+            if spec.stop.accept else f"{s['threshold_db']:g} dB")
+    reached = (f"{goal} reached at iteration {s['iterations_to_threshold']}" if s["iterations_to_threshold"] is not None
+               else f"{goal} not reached")
     print(f"{spec.law.name}: {s['status']}; {reached}; {s['iterations_played']} iteration(s) played; best NEE "
           f"{s['best_nee_db']:.2f} dB (target mean removed: {s['best_nee_dyn_db']:.2f} dB) at "
           f"iteration {s['best_iteration']}")
+    if "acceptance" in s:
+        a = s["acceptance"]
+        print(f"acceptance ({a['rule']}) of iteration {s['best_iteration']}: "
+              + ("accepted" if a["accepted"] else f"not accepted — {a['binding']}"))
     if s["error"]:
         print(f"dfid: {s['error']}", file=sys.stderr)
     print(f"wrote {', '.join(str(out) + '/' + n for n in ('log.csv', 'drive.csv', 'response.csv', 'summary.json'))}")
@@ -393,6 +400,11 @@ def _add_run_parser(sub):
     rp.add_argument("--stop-rule", default="total", choices=list(STOP_RULES),
                     help="several outputs: stop on the weighted total NEE or only when every channel passes")
     rp.add_argument("--max-iter", type=int, default=50, help="most iterations after the initial one (default 50)")
+    rp.add_argument("--accept", metavar="RULE",
+                    help='stop when every channel meets this rule instead of the NEE threshold, e.g. '
+                         '"rms_pct<=5,peak_pct<=10,psd_db<=1.5,damage=0.9:1.1,trac>=0.98"')
+    rp.add_argument("--accept-and-threshold", action="store_true",
+                    help="with --accept: the NEE threshold must be met as well")
     rp.add_argument("--slice", action="append", metavar="T0:T1", help="adapt only in this interval [s], repeatable")
     rp.add_argument("--resample", action="store_true", help="interpolate a target at another step onto the rig's")
     rp.add_argument("--limit-amplitude", action="append", metavar="INPUT=MAX", help="largest |drive| (input units)")

@@ -10,7 +10,9 @@ import numpy as np
 
 from .errors import DfidConfigError
 
-__all__ = ["nee", "nee_db", "pseudo_damage", "damage_ratio", "rms_error_percent"]
+__all__ = ["nee", "nee_db", "pseudo_damage", "damage_ratio", "rms_error_percent", "peak_error_percent", "trac",
+           "third_octave_bands", "band_psd", "psd_bands_for", "psd_error_db",
+           "worst_band_db"]
 
 
 def _as2d(x) -> np.ndarray:
@@ -77,3 +79,114 @@ def rms_error_percent(error, target) -> np.ndarray:
     dyn = np.sqrt(np.mean((d - d.mean(axis=0)) ** 2, axis=0))
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(dyn > 0, 100.0 * np.sqrt(np.mean(e * e, axis=0)) / dyn, np.nan)
+
+
+def peak_error_percent(error, target) -> np.ndarray:
+    """Per-channel peak error ``max|e|`` as a percentage of the target's dynamic peak ``max|d − mean d|``."""
+    e = _as2d(error)
+    d = _as2d(target)
+    peak = np.max(np.abs(d - d.mean(axis=0)), axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(peak > 0, 100.0 * np.max(np.abs(e), axis=0) / peak, np.nan)
+
+
+def trac(target, response) -> np.ndarray:
+    """Time response assurance criterion per channel, ``(dᵀy)² / (dᵀd · yᵀy)`` on the dynamic parts.
+
+    1 when the response is the target's shape at any scale, 0 when orthogonal to it. The channel
+    means are removed first (an offset such as a ride height would otherwise make every response
+    look alike).
+    """
+    d = _as2d(target)
+    y = _as2d(response)
+    d = d - d.mean(axis=0)
+    y = y - y.mean(axis=0)
+    num = np.sum(d * y, axis=0) ** 2
+    den = np.sum(d * d, axis=0) * np.sum(y * y, axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(den > 0, num / den, np.nan)
+
+
+def third_octave_bands(f_lo: float, f_hi: float) -> np.ndarray:
+    """Preferred third-octave bands (IEC 61260, base 10) whose centres lie in ``[f_lo, f_hi]``:
+    rows (lower edge, centre, upper edge) [Hz]."""
+    n = np.arange(np.floor(10 * np.log10(max(f_lo, 1e-3))), np.ceil(10 * np.log10(f_hi)) + 1)
+    fc = 10.0 ** (n / 10.0)
+    fc = fc[(fc >= f_lo * 0.999) & (fc <= f_hi * 1.001)]
+    return np.column_stack([fc * 10 ** (-0.05), fc, fc * 10 ** 0.05])
+
+
+def _spectrum(x, fs):
+    """(f, |X|²) of the mean-removed record: a periodogram of the whole record, no window, so band sums
+    are the record's band energies exactly (Parseval); target and response are compared as given
+    records, not as estimates of a random process."""
+    x = x - x.mean(axis=0)
+    return np.fft.rfftfreq(x.shape[0], 1.0 / fs), np.abs(np.fft.rfft(x, axis=0)) ** 2
+
+
+def band_psd(x, fs: float, bands) -> np.ndarray:
+    """Energy of each column of ``x`` (mean removed) in each band [lower, upper): (B, P); NaN where a
+    band holds no frequency bin of the record."""
+    f, p = _spectrum(_as2d(x), fs)
+    out = []
+    for lo, _, hi in bands:
+        sel = (f >= lo) & (f < hi)
+        out.append(np.sum(p[sel], axis=0) if sel.any() else np.full(p.shape[1], np.nan))
+    return np.array(out)
+
+
+def psd_error_db(response, target, fs: float, bands=None, energy: float = 0.99):
+    """Per channel, the worst third-octave PSD error [dB] of the response against the target, and its band.
+
+    Parameters
+    ----------
+    response, target : array_like (K,) or (K, P)
+    fs : float
+        Sample rate [Hz].
+    bands : ndarray (B, 3), optional
+        (lower, centre, upper) [Hz]; default: the third-octave bands over the band that holds
+        ``energy`` of the target's dynamic energy (lowest to highest band with content).
+    energy : float
+        Share of the target's energy the default bands must cover.
+
+    Returns
+    -------
+    (ndarray (P,), ndarray (P,))
+        ``10·log10(P_y / P_d)`` of the band where ``|dB|`` is largest (signed: + means too much
+        response), and that band's centre frequency [Hz].
+    """
+    d = _as2d(target)
+    y = _as2d(response)
+    if bands is None:
+        bands = psd_bands_for(d, fs, energy)
+    return worst_band_db(band_psd(y, fs, bands), band_psd(d, fs, bands), bands)
+
+
+#: bands where the target holds less than this share of its strongest band's energy (-40 dB) are not
+#: judged: their "error" would be a ratio of noise floors
+BAND_FLOOR = 1e-4
+
+
+def worst_band_db(response_bands, target_bands, bands):
+    """From band energies (B, P): per channel the signed dB error of the band with the largest |dB|, and
+    that band's centre [Hz] (bands without content, or below :data:`BAND_FLOOR` of the strongest, are
+    skipped)."""
+    floor = BAND_FLOOR * np.nanmax(target_bands, axis=0, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        db = 10.0 * np.log10(np.where(target_bands > floor, response_bands / target_bands, np.nan))
+    worst = np.argmax(np.where(np.isnan(db), -1.0, np.abs(db)), axis=0)
+    cols = np.arange(db.shape[1])
+    return db[worst, cols], np.asarray(bands)[worst, 1]
+
+
+def psd_bands_for(target, fs: float, energy: float = 0.99) -> np.ndarray:
+    """Third-octave bands over the frequency range holding ``energy`` of the target's dynamic energy."""
+    d = _as2d(target)
+    f, p = _spectrum(d, fs)
+    c = np.cumsum(np.sum(p, axis=1))
+    if c[-1] <= 0:
+        raise DfidConfigError("the target has no dynamic content: no PSD band to judge", field="target")
+    lo = f[max(int(np.searchsorted(c, (1 - energy) / 2 * c[-1])), 1)]
+    hi = f[min(int(np.searchsorted(c, (1 + energy) / 2 * c[-1])), f.size - 1)]
+    half = 10 ** 0.05                                        # every band that overlaps [lo, hi]
+    return third_octave_bands(max(lo, f[1]) / half, max(hi, 2 * f[1]) * half)

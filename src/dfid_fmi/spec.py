@@ -738,6 +738,13 @@ def _summary(spec, result, model, status, error, wall_s) -> dict:
                "best_nee_dyn_db": float(result.log["nee_dyn_db"].iloc[result.best_iteration]),
                "model": {"method": model.method, "n_taps": model.n_taps, "quality": model.quality},
                "wall_s": round(wall_s, 2)}
+    rule = spec.stop.acceptance
+    if rule is not None:
+        best = result.log.iloc[result.best_iteration].to_dict()
+        summary["acceptance"] = {"rule": rule.text, "mode": spec.stop.accept_mode,
+                                 "accepted": rule.passed(best, result.outputs),
+                                 "binding": rule.binding(best, result.outputs),
+                                 "criteria": rule.summary(best, result.outputs)}
     return summary
 
 

@@ -47,11 +47,17 @@ class IterationLog:
         Output weights of the total NEE ``Σ w_p Σe_p² / Σ w_p Σd_p²``.
     damage_exponent : float or None
         Basquin exponent of ``damage_ratio[out]`` (None: not computed).
+    step_size : float, optional
+        Time step [s]: with it, the third-octave PSD error ``psd_error_db[out]`` (worst band over
+        the band holding 99 % of the target's energy, signed) and that band's centre
+        ``psd_worst_hz[out]`` are logged too.
     path : path, optional
         CSV rewritten (atomically) by :meth:`write`.
     """
 
-    def __init__(self, target, inputs, outputs, *, weights, damage_exponent=5.0, path=None):
+    def __init__(self, target, inputs, outputs, *, weights, damage_exponent=5.0, path=None, step_size=None):
+        from ..metrics import band_psd, psd_bands_for
+
         self.inputs, self.outputs = tuple(inputs), tuple(outputs)
         self.weights = weights
         self.d2 = np.sum(target * target, axis=0)
@@ -63,6 +69,15 @@ class IterationLog:
 
             self.target_damage = np.array([pseudo_damage(target[:, j], self.damage_exponent)
                                            for j in range(target.shape[1])])
+        mean = target.mean(axis=0)
+        self.target_peak = np.max(np.abs(target - mean), axis=0)
+        self.target_mean = mean
+        self.fs = None if step_size is None else 1.0 / float(step_size)
+        if self.fs is not None and np.any(dyn2 > 0):
+            self.bands = psd_bands_for(target, self.fs)
+            self.target_bands = band_psd(target, self.fs, self.bands)
+        else:
+            self.fs = None
         self.path = None if path is None else Path(path)
         self.rows: list[dict] = []
         self.events: list[list[str]] = []
@@ -95,12 +110,25 @@ class IterationLog:
             cols[f"rms_error[{name}]"] = float(np.sqrt(np.mean(error[:, j] ** 2)))
             cols[f"rms_error_pct[{name}]"] = (100.0 * float(np.sqrt(e2[j] / self.dyn2[j])) if self.dyn2[j] > 0
                                               else float("nan"))
+            cols[f"peak_error_pct[{name}]"] = (100.0 * cols[f"max_abs_error[{name}]"] / self.target_peak[j]
+                                               if self.target_peak[j] > 0 else float("nan"))
+            y = response[:, j] - response[:, j].mean()
+            d = (response[:, j] + error[:, j]) - self.target_mean[j]
+            den = float(np.dot(d, d) * np.dot(y, y))
+            cols[f"trac[{name}]"] = float(np.dot(d, y) ** 2 / den) if den > 0 else float("nan")
             if self.damage_exponent is not None:
                 from ..metrics import pseudo_damage
 
                 ref = self.target_damage[j]
                 cols[f"damage_ratio[{name}]"] = (pseudo_damage(response[:, j], self.damage_exponent) / ref
                                                  if ref > 0 else float("nan"))
+        if self.fs is not None:
+            from ..metrics import band_psd, worst_band_db
+
+            db, hz = worst_band_db(band_psd(response, self.fs, self.bands), self.target_bands, self.bands)
+            for j, name in enumerate(self.outputs):
+                cols[f"psd_error_db[{name}]"] = float(db[j])
+                cols[f"psd_worst_hz[{name}]"] = float(hz[j])
         return cols
 
     def _input_columns(self, drive, clip_info) -> dict:

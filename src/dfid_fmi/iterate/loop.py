@@ -428,7 +428,7 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     mask = None if not slices else slice_mask(target.shape[0], rig.step_size, slices, taper_s=slice_taper_s,
                                               start_time=rig.start_time)[:, None]
     log = IterationLog(target, rig.inputs, rig.outputs, weights=_as_weights(channel_weights, rig.outputs),
-                       damage_exponent=damage_exponent, path=log_path)
+                       damage_exponent=damage_exponent, path=log_path, step_size=rig.step_size)
     _check_model(model, rig)
     law.scale = 1.0
     law.setup(model, target, mask)

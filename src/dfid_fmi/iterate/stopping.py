@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import DfidConfigError
+from .acceptance import AcceptRule
 
 __all__ = ["StopRule", "Rollback", "THRESHOLD_ON", "STOP_RULES"]
 
@@ -50,6 +51,12 @@ class StopRule:
         this many iterations.
     min_improvement_db : float
         See ``patience``.
+    accept : str, optional
+        An acceptance rule (:class:`~dfid_fmi.iterate.acceptance.AcceptRule`), e.g.
+        ``"rms_pct<=5,peak_pct<=10,psd_db<=1.5,damage=0.9:1.1"``: every channel must meet every
+        criterion.
+    accept_mode : {"instead", "and"}
+        ``"instead"`` (default): the rule replaces the NEE threshold; ``"and"``: both must pass.
     """
 
     threshold_db: float = -40.0
@@ -59,6 +66,8 @@ class StopRule:
     damage_band: tuple | None = None
     patience: int | None = None
     min_improvement_db: float = 0.1
+    accept: str | None = None
+    accept_mode: str = "instead"
 
     def __post_init__(self):
         set_ = object.__setattr__
@@ -85,6 +94,16 @@ class StopRule:
         if _number(self.min_improvement_db, "min_improvement_db") < 0:
             raise DfidConfigError(f"min_improvement_db must be >= 0, got {self.min_improvement_db!r}",
                                   field="min_improvement_db")
+        if self.accept is not None:
+            AcceptRule(self.accept)
+        if self.accept_mode not in ("instead", "and"):
+            raise DfidConfigError(f"accept_mode must be 'instead' or 'and', got {self.accept_mode!r}",
+                                  field="accept_mode")
+
+    @property
+    def acceptance(self):
+        """The :class:`~dfid_fmi.iterate.acceptance.AcceptRule`, or None."""
+        return None if self.accept is None else AcceptRule(self.accept)
 
     @property
     def column(self) -> str:
@@ -96,7 +115,14 @@ class StopRule:
         return self if self.patience is not None else replace(self, patience=patience)
 
     def passed(self, row: dict, outputs, weights) -> bool:
-        """Whether a log row meets the rule (threshold, per-channel rule or damage band)."""
+        """Whether a log row meets the rule (threshold, per-channel rule, damage band, acceptance rule)."""
+        if self.accept is not None:
+            accepted = AcceptRule(self.accept).passed(row, outputs)
+            return accepted if self.accept_mode == "instead" else accepted and self._threshold_passed(row, outputs,
+                                                                                                       weights)
+        return self._threshold_passed(row, outputs, weights)
+
+    def _threshold_passed(self, row, outputs, weights) -> bool:
         band = self.damage_band
         if band is not None and all(band[0] <= row[f"damage_ratio[{n}]"] <= band[1] for n in outputs):
             return True
