@@ -76,3 +76,23 @@ def test_run_stops_on_acceptance_and_the_summary_says_which_criterion(tmp_path, 
                  "--accept", "rms_pct<=0.001"]) == 0
     acc = json.loads((out2 / "summary.json").read_text())["acceptance"]
     assert not acc["accepted"] and acc["binding"].startswith("rms_pct<=0.001 on y")
+
+
+@pytest.mark.parametrize("fmu, channels", [("suspension", ["y"]), ("halfcar", ["y_front", "y_rear"])])
+def test_ramped_runs_with_an_acceptance_rule_converge(tmp_path, fmu, channels, capsys):
+    from dfid_fmi.cli import main
+    from dfid_fmi.io import write_timeseries_csv
+    from dfid_fmi.targets import preset_target
+    import pandas as pd
+
+    d = np.hstack([preset_target("paper-like", 6.0, 0.001, seed=j) for j in range(len(channels))])
+    target = write_timeseries_csv(tmp_path / "t.csv", np.arange(len(d)) * 0.001, d, channels)
+    out = tmp_path / fmu
+    assert main(["run", "--fmu", fmu, "--target", str(target), "--out", str(out), "--ramp", "-12:3", "--max-iter", "40",
+                 "--accept", "rms_pct<=5,peak_pct<=10,psd_db<=1.5,damage=0.9:1.1"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "converged" and summary["acceptance"]["accepted"]
+    assert summary["ramp"] == [-12.0, 3.0] and summary["best_level_db"] == 0.0
+    levels = pd.read_csv(out / "log.csv")["level_db"]
+    assert list(dict.fromkeys(levels)) == [-12.0, -9.0, -6.0, -3.0, 0.0]
+    assert main(["report", str(out)]) == 0

@@ -179,7 +179,8 @@ def _run_spec(args):
                    model=args.model, stop=stop, slices=tuple(_parse_range(s, "--slice", "T0:T1 in seconds")
                                                              for s in args.slice or []),
                    noise_db=args.noise_db, noise_seed=args.noise_seed, damage_exponent=args.damage_exponent,
-                   drive_format=args.drive_format, drive0=args.drive0, abort_response=_parse_abort(args.abort_response))
+                   drive_format=args.drive_format, drive0=args.drive0, abort_response=_parse_abort(args.abort_response),
+                   ramp=_parse_range(args.ramp, "--ramp", "START_DB:STEP_DB, e.g. -12:3"))
 
 
 def _resumed_spec(args):
@@ -417,6 +418,9 @@ def _add_run_parser(sub):
     rp.add_argument("--patience", type=int, help="stop after this many iterations without 0.1 dB improvement")
     rp.add_argument("--drive-format", default="csv", choices=list(DRIVE_FORMATS),
                     help="also write the drive as an RPC III .drv file (32-bit float or int16)")
+    rp.add_argument("--ramp", metavar="START_DB:STEP_DB",
+                    help="bring the drive up in levels: start at START_DB (e.g. -12) of the target and rise by "
+                         "STEP_DB (e.g. 3) each time a level passes the stop rule")
     rp.add_argument("--drive0", metavar="FILE", help="initial drive (CSV or RPC III .drv; default: zeros, at rest)")
     rp.add_argument("--abort-response", action="append", metavar="OUTPUT=MAX|OUTPUT=LOW:HIGH",
                     help="end the run when a test's response leaves these limits (and do not play a drive the "
@@ -513,11 +517,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: options whose value may start with "-" (``--ramp -12:3``), which argparse would take for an option
+_NEGATIVE_VALUE_OPTIONS = ("--ramp", "--band", "--slice", "--damage-band")
+
+
+def _join_negative_values(argv: list) -> list:
+    """``["--ramp", "-12:3"]`` -> ``["--ramp=-12:3"]``."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] in _NEGATIVE_VALUE_OPTIONS and i + 1 < len(argv) and argv[i + 1].startswith("-") \
+                and argv[i + 1][1:2].isdigit():
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
 def main(argv=None) -> int:
     """The ``dfid`` command: a project error is one line on stderr (exit 2), Ctrl-C one line (exit 130);
     a bug keeps its traceback."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         return int(args.func(args) or 0)
     except DfidInterrupted as exc:

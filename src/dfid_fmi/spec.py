@@ -402,6 +402,8 @@ class RunSpec:
     drive0 : str, optional
         Initial drive file (CSV with ``time`` first, or RPC III ``.drv``), one column per input
         (default: zeros, the rig at rest).
+    ramp : (float, float), optional
+        Level ramp-up ``(start_db, step_db)`` (see :func:`~dfid_fmi.iterate.run_dfid`).
     abort_response : dict, optional
         ``{output: limit}`` (|y| <= limit) or ``{output: (low, high)}``: a test whose response
         leaves these ends the run, and a drive predicted to leave them is not played
@@ -422,6 +424,7 @@ class RunSpec:
     drive_format: str = "csv"
     drive0: str | None = None
     abort_response: dict = field(default_factory=dict)
+    ramp: tuple | None = None
 
     def __post_init__(self):
         from .io import DRIVE_FORMATS
@@ -460,6 +463,11 @@ class RunSpec:
         if self.plant.outputs is not None:
             limits.check_names(self.plant.outputs)
         set_(self, "abort_response", {k: list(v) for k, v in limits.bounds.items()})
+        if self.ramp is not None:
+            from .iterate.loop import ramp_levels
+
+            ramp_levels(self.ramp)
+            set_(self, "ramp", tuple(float(v) for v in self.ramp))
 
     def response_limits(self):
         """The abort limits as :class:`~dfid_fmi.iterate.limits.ResponseLimits`, or None."""
@@ -701,7 +709,7 @@ def _iterate(spec, rig, target, law, model, drive0, folder, keep_responses, prog
                           slices=list(spec.slices) or None, limits=spec.plant.drive_limits(),
                           damage_exponent=spec.damage_exponent, keep_responses=keep_responses,
                           log_path=folder.path / "log.csv", progress=progress, abort=spec.response_limits(),
-                          on_test=on_test)
+                          on_test=on_test, ramp=spec.ramp)
     except DfidInterrupted as exc:
         if exc.result is None:
             folder.finish("interrupted")
@@ -738,6 +746,9 @@ def _summary(spec, result, model, status, error, wall_s) -> dict:
                "best_nee_dyn_db": float(result.log["nee_dyn_db"].iloc[result.best_iteration]),
                "model": {"method": model.method, "n_taps": model.n_taps, "quality": model.quality},
                "wall_s": round(wall_s, 2)}
+    if spec.ramp is not None:
+        summary["ramp"] = list(spec.ramp)
+        summary["best_level_db"] = float(result.log["level_db"].iloc[result.best_iteration])
     rule = spec.stop.acceptance
     if rule is not None:
         best = result.log.iloc[result.best_iteration].to_dict()

@@ -56,14 +56,24 @@ class IterationLog:
     """
 
     def __init__(self, target, inputs, outputs, *, weights, damage_exponent=5.0, path=None, step_size=None):
-        from ..metrics import band_psd, psd_bands_for
-
         self.inputs, self.outputs = tuple(inputs), tuple(outputs)
         self.weights = weights
+        self.damage_exponent = None if damage_exponent is None else float(damage_exponent)
+        self.step_size = step_size
+        self.level_db = None
+        self.retarget(target)
+        self.path = None if path is None else Path(path)
+        self.rows: list[dict] = []
+        self.events: list[list[str]] = []
+
+    def retarget(self, target, level_db: float | None = None) -> None:
+        """Judge the following rows against ``target`` (a level of a ramp-up, logged as ``level_db``)."""
+        from ..metrics import band_psd, psd_bands_for
+
+        self.level_db = level_db
         self.d2 = np.sum(target * target, axis=0)
         dyn2 = np.sum((target - target.mean(axis=0)) ** 2, axis=0)   # without keeping a (K, P) copy
         self.dyn2 = dyn2 if np.any(dyn2 > 0) else self.d2
-        self.damage_exponent = None if damage_exponent is None else float(damage_exponent)
         if self.damage_exponent is not None:
             from ..metrics import pseudo_damage
 
@@ -72,15 +82,10 @@ class IterationLog:
         mean = target.mean(axis=0)
         self.target_peak = np.max(np.abs(target - mean), axis=0)
         self.target_mean = mean
-        self.fs = None if step_size is None else 1.0 / float(step_size)
-        if self.fs is not None and np.any(dyn2 > 0):
+        self.fs = None if self.step_size is None or not np.any(dyn2 > 0) else 1.0 / float(self.step_size)
+        if self.fs is not None:
             self.bands = psd_bands_for(target, self.fs)
             self.target_bands = band_psd(target, self.fs, self.bands)
-        else:
-            self.fs = None
-        self.path = None if path is None else Path(path)
-        self.rows: list[dict] = []
-        self.events: list[list[str]] = []
 
     def nee_db(self, e2) -> float:
         """The weighted total NEE [dB] (paper's, on the target as given) from per-channel error energies."""
@@ -91,6 +96,8 @@ class IterationLog:
         """Append the row of one test; ``e2`` = Σe² per channel, ``clip_info`` = (fraction, rms) per input."""
         row = {"iteration": iteration, "nee_db": self.nee_db(e2),
                "nee_dyn_db": _db(float(np.sum(self.weights * e2)), float(np.sum(self.weights * self.dyn2)))}
+        if self.level_db is not None:
+            row["level_db"] = self.level_db
         row.update(self._output_columns(response, error, e2))
         row.update(self._input_columns(drive, clip_info))
         row["step"] = step

@@ -17,7 +17,7 @@ from .log import (INITIAL, PREDICTED_LIMIT, RESPONSE_LIMIT, ROLLBACK, STALLED, S
 from .slices import slice_mask
 from .stopping import Rollback, StopRule
 
-__all__ = ["run_dfid", "DfidResult"]
+__all__ = ["run_dfid", "DfidResult", "ramp_levels"]
 
 
 @dataclass
@@ -163,6 +163,20 @@ def _as_weights(channel_weights, outputs) -> np.ndarray:
     return weights
 
 
+def ramp_levels(ramp) -> list:
+    """``(start_db, step_db)`` -> the levels [dB] up to 0, e.g. (-12, 3) -> [-12, -9, -6, -3, 0]."""
+    if ramp is None:
+        return []
+    try:
+        start, step = (float(v) for v in ramp)
+    except (TypeError, ValueError):
+        raise DfidConfigError(f"ramp must be (start_db, step_db), got {ramp!r}", field="ramp") from None
+    if not (np.isfinite(start) and np.isfinite(step) and start < 0 < step):
+        raise DfidConfigError(f"ramp must start below 0 dB and rise by a positive step, got {ramp!r}", field="ramp")
+    n = int(np.ceil(-start / step - 1e-9))
+    return [start + i * step for i in range(n)] + [0.0]
+
+
 def _check_model(model, rig) -> None:
     if model is None:
         return
@@ -201,8 +215,11 @@ class _Run:
     """The state of one DFID run (the workspace): the rig drives it, one physical test at a time."""
 
     def __init__(self, rig, target, law, drive, *, stop, rollback, mask, limits, log, kept, progress,
-                 abort=None, model=None, on_test=None):
+                 abort=None, model=None, on_test=None, levels_db=None):
         self.rig, self.target, self.law = rig, target, law
+        self.full_target = target
+        self.levels_db = list(levels_db or [])          # the ramp-up still to come (the current level first)
+        self.level_changed = False
         self.abort, self.model, self.on_test = abort, model, on_test
         self.stop_message = ""
         self.last = None            # (drive, response) of the last test
@@ -281,11 +298,40 @@ class _Run:
                   f"step {self.step_used:.3g}  {';'.join(self.log.events[-1])}  "
                   f"[{time.perf_counter() - self.t_start:.1f} s]", file=sys.stderr, flush=True)
 
+    def level_target(self, level_db: float) -> np.ndarray:
+        """The target at a ramp level: its excursion from the rig's rest output (the model's operating
+        point, which the zero drive gives) scaled; without a model, its excursion from its mean."""
+        rest = (np.asarray(self.model.operating_point, dtype=np.float64) if self.model is not None
+                else self.full_target.mean(axis=0))
+        return rest + 10.0 ** (level_db / 20.0) * (self.full_target - rest)
+
+    def enter_level(self, level_db: float) -> None:
+        """Judge and correct against the target at this level from the next test on."""
+        self.target = self.level_target(level_db)
+        self.log.retarget(self.target, level_db)
+        self.law.setup(self.model, self.target, self.mask)
+
+    def _next_level(self) -> None:
+        """The level passed: scale the drive by the level step (exact for a linear plant) for the next."""
+        old, new = self.levels_db[0], self.levels_db[1]
+        self.levels_db.pop(0)
+        self.drive, self.clip_info = self.project(self.drive * 10.0 ** ((new - old) / 20.0))
+        self.enter_level(new)
+        self.best = None                              # a drive of a lower level is no solution of this one
+        self.law.scale = 1.0
+        self.level_changed = True
+        if self.progress:
+            print(f"  level {old:g} dB passed: drive scaled to {new:g} dB", file=sys.stderr, flush=True)
+
     def finished(self) -> bool:
-        """Threshold, max_iter, patience or an abort limit reached (the stop event logged)."""
+        """Threshold (at full level), max_iter, patience or an abort limit reached (the stop event logged)."""
         if self.stop_message:
             return True
-        if self.stop.passed(self.log.last, self.log.outputs, self.log.weights) or self.it >= self.stop.max_iter:
+        passed = self.stop.passed(self.log.last, self.log.outputs, self.log.weights)
+        if passed and len(self.levels_db) > 1 and self.it < self.stop.max_iter:
+            self._next_level()
+            return False
+        if passed or self.it >= self.stop.max_iter:
             return True
         if not self.stop.stalled(self.log.nee_history()):
             return False
@@ -306,6 +352,11 @@ class _Run:
         """
         t1 = time.perf_counter()
         self.events = []
+        if self.level_changed:                         # the scaled drive is the next test
+            self.level_changed = False
+            self.events = [f"level {self.levels_db[0]:g} dB"]
+            self.it += 1
+            return True
         if ROLLBACK in self.log.events[-1]:
             self.law.scale *= 0.5
             if self.law.scale < self.rollback.min_scale:
@@ -340,7 +391,8 @@ class _Run:
     def result(self) -> DfidResult:
         _, bi, bd, br = self.best
         frame = self.log.frame()
-        passed = [r["iteration"] for r in self.log.rows if self.stop.passed(r, self.log.outputs, self.log.weights)]
+        passed = [r["iteration"] for r in self.log.rows if r.get("level_db", 0.0) == 0.0
+                  and self.stop.passed(r, self.log.outputs, self.log.weights)]
         return DfidResult(drive=bd, response=br, target=self.target, log=frame, best_iteration=bi,
                           converged=bool(passed), iterations_to_threshold=(passed[0] if passed else None),
                           last_drive=self.drive, inputs=tuple(self.rig.inputs), outputs=tuple(self.rig.outputs),
@@ -356,7 +408,7 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
              limits=None, damage_exponent: float | None = 5.0, damage_band=None, patience: int | None = None,
              min_improvement_db: float = 0.1, keep_responses: bool = False, keep_dir=None, log_path=None,
              progress=None, stop: StopRule | None = None, rollback: Rollback | None = None, abort=None,
-             on_test=None) -> DfidResult:
+             on_test=None, ramp=None) -> DfidResult:
     """Iterate a drive on a rig until the response matches the target.
 
     Each iteration is one physical test: play the drive, compute ``e = d − y``, log, stop at the
@@ -400,6 +452,12 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     abort : ResponseLimits, optional
         A test whose response leaves these limits ends the run (logged, event ``response limit``);
         a drive whose response the model predicts to leave them is not played.
+    ramp : (float, float), optional
+        Level ramp-up ``(start_db, step_db)``, e.g. ``(-12, 3)``: iterate on the target's dynamic
+        excursion from rest scaled to ``start_db``; each time the stop rule passes at a level, the
+        drive is scaled by the level step (exact for a linear plant) and the next level played,
+        up to 0 dB, where the stop rule ends the run. Every row logs its ``level_db``; the best
+        drive and ``iterations_to_threshold`` are those of the full level.
     on_test : callable, optional
         ``on_test(iteration, drive, response, best)`` after every logged test, with ``best`` =
         (NEE [dB], iteration, drive, response) of the best test so far: where a run folder puts
@@ -437,7 +495,9 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
                rollback=rollback or Rollback(margin_db=rollback_margin_db, min_scale=min_scale), mask=mask,
                limits=limits, log=log, kept=_Kept(keep_responses, keep_dir if keep_responses else None),
                progress=sys.stderr.isatty() if progress is None else progress, abort=abort, model=model,
-               on_test=on_test)
+               on_test=on_test, levels_db=ramp_levels(ramp))
+    if run.levels_db:
+        run.enter_level(run.levels_db[0])
     if abort is not None:
         abort.check_names(rig.outputs)
     try:
