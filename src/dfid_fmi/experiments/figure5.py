@@ -8,7 +8,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 
 __all__ = ["model_quality_study"]
 
@@ -102,20 +101,10 @@ def _plot(table, curves, ex: _Excitation, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True, constrained_layout=True)
-    for ax, (plant, curve), letter in zip(axes, curves.items(), "ab"):
-        sub = table[table.plant == plant].set_index("method")
-        ax.plot(np.arange(1, len(curve) + 1), curve, label="LMS a-priori error per epoch")
-        ax.axhline(sub.loc["lms", "nee_identification_db"], color="C0", ls=":", label="LMS final model")
-        ax.axhline(sub.loc["h1", "nee_identification_db"], color="C3", ls="--", label="H1 model")
-        ax.axhline(sub.loc["ls", "nee_identification_db"], color="C2", ls="-.", lw=0.8, label="LS model")
-        ax.set_title(f"({letter}) {plant} plant")
-        ax.set_xlabel("LMS epoch")
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-    axes[0].set_ylabel("model NEE [dB]")
-    fig.suptitle(f"Model quality: {ex.duration_s:g} s, {ex.band_hz[0]:g}–{ex.band_hz[1]:g} Hz noise, "
-                 f"{ex.rms:g} N rms, {ex.n_taps} taps")
+    from .paper_figures import figure5
+
+    fig = figure5(table, curves, f"Model quality (paper Figure 5), bundled suspension FMU: {ex.duration_s:g} s, "
+                                 f"{ex.band_hz[0]:g}–{ex.band_hz[1]:g} Hz noise, {ex.rms:g} N rms, {ex.n_taps} taps")
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
