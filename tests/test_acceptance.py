@@ -96,3 +96,24 @@ def test_ramped_runs_with_an_acceptance_rule_converge(tmp_path, fmu, channels, c
     levels = pd.read_csv(out / "log.csv")["level_db"]
     assert list(dict.fromkeys(levels)) == [-12.0, -9.0, -6.0, -3.0, 0.0]
     assert main(["report", str(out)]) == 0
+
+
+def test_shock_response_spectrum_peaks_at_q_on_resonance():
+    from dfid_fmi.metrics import shock_response_spectrum, srs_error_db
+
+    x = np.sin(2 * np.pi * 5.0 * T)                     # 100 cycles: the oscillator reaches steady state
+    srs = shock_response_spectrum(x, FS, [5.0, 50.0], damping=0.05)[:, 0]
+    assert srs[0] == pytest.approx(1 / (2 * 0.05), rel=0.02)       # Q = 1/(2ζ) on resonance
+    assert srs[1] == pytest.approx(1.0, rel=0.05)                  # far above: the base motion itself
+    db, hz = srs_error_db(2 * x, x, FS, bands=np.array([[4.47, 5.0, 5.62]]))
+    assert db[0] == pytest.approx(20 * np.log10(2.0), abs=1e-9) and hz[0] == 5.0
+
+
+def test_the_srs_measure_needs_the_srs_option():
+    from dfid_fmi.spec import PlantSpec, RunSpec, StopRule, TargetSpec
+
+    kw = dict(plant=PlantSpec(fmu="suspension", outputs=("y",)), target=TargetSpec(preset="paper-like"),
+              stop=StopRule(accept="srs_db<=1"))
+    with pytest.raises(DfidConfigError, match="srs_db criterion needs srs_damping"):
+        RunSpec(**kw)
+    assert RunSpec(**kw, srs_damping=0.05).srs_damping == 0.05

@@ -53,7 +53,7 @@ from .files import atomic_write
 __all__ = ["CampaignError", "Campaign", "CaseSpec", "load_campaign", "run_campaign"]
 
 #: [campaign] keys: run settings (RunSpec fields), stop-rule fields and rollback fields
-_RUN_KEYS = {"slices", "noise_db", "noise_seed", "damage_exponent", "drive_format", "abort_response", "ramp"}
+_RUN_KEYS = {"slices", "noise_db", "noise_seed", "damage_exponent", "drive_format", "abort_response", "ramp", "srs_damping"}
 _STOP_KEYS = {"threshold_db": "threshold_db", "threshold_on": "threshold_on", "stop_rule": "rule",
               "max_iter": "max_iter", "patience": "patience", "damage_band": "damage_band",
               "min_improvement_db": "min_improvement_db", "accept": "accept", "accept_mode": "accept_mode"}

@@ -180,7 +180,7 @@ def _run_spec(args):
                                                              for s in args.slice or []),
                    noise_db=args.noise_db, noise_seed=args.noise_seed, damage_exponent=args.damage_exponent,
                    drive_format=args.drive_format, drive0=args.drive0, abort_response=_parse_abort(args.abort_response),
-                   ramp=_parse_range(args.ramp, "--ramp", "START_DB:STEP_DB, e.g. -12:3"))
+                   ramp=_parse_range(args.ramp, "--ramp", "START_DB:STEP_DB, e.g. -12:3"), srs_damping=args.srs)
 
 
 def _resumed_spec(args):
@@ -418,6 +418,9 @@ def _add_run_parser(sub):
     rp.add_argument("--patience", type=int, help="stop after this many iterations without 0.1 dB improvement")
     rp.add_argument("--drive-format", default="csv", choices=list(DRIVE_FORMATS),
                     help="also write the drive as an RPC III .drv file (32-bit float or int16)")
+    rp.add_argument("--srs", type=float, nargs="?", const=0.05, metavar="DAMPING",
+                    help="also log the shock-response-spectrum error (damping ratio, default 0.05): for "
+                         "shock-like targets; the acceptance measure srs_db")
     rp.add_argument("--ramp", metavar="START_DB:STEP_DB",
                     help="bring the drive up in levels: start at START_DB (e.g. -12) of the target and rise by "
                          "STEP_DB (e.g. 3) each time a level passes the stop rule")

@@ -12,7 +12,7 @@ from .errors import DfidConfigError
 
 __all__ = ["nee", "nee_db", "pseudo_damage", "damage_ratio", "rms_error_percent", "peak_error_percent", "trac",
            "third_octave_bands", "band_psd", "psd_bands_for", "psd_error_db",
-           "worst_band_db"]
+           "worst_band_db", "shock_response_spectrum", "srs_error_db"]
 
 
 def _as2d(x) -> np.ndarray:
@@ -190,3 +190,39 @@ def psd_bands_for(target, fs: float, energy: float = 0.99) -> np.ndarray:
     hi = f[min(int(np.searchsorted(c, (1 + energy) / 2 * c[-1])), f.size - 1)]
     half = 10 ** 0.05                                        # every band that overlaps [lo, hi]
     return third_octave_bands(max(lo, f[1]) / half, max(hi, 2 * f[1]) * half)
+
+
+def shock_response_spectrum(x, fs: float, frequencies_hz, damping: float = 0.05) -> np.ndarray:
+    """Maximax shock response spectrum of each column of ``x``: the peak absolute response of a
+    single-degree-of-freedom oscillator (natural frequency f, damping ratio ``damping``) with ``x`` as
+    its base input, per frequency: (F, P), in ``x``'s units.
+
+    Smallwood's ramp-invariant recursive filter (Smallwood 1981, ISO 18431-4) for the absolute
+    response; the signal's mean is removed first (an offset is no shock).
+    """
+    from scipy.signal import lfilter
+
+    a = _as2d(x)
+    a = a - a.mean(axis=0)
+    out = np.empty((len(frequencies_hz), a.shape[1]))
+    dt = 1.0 / float(fs)
+    for i, f in enumerate(frequencies_hz):
+        wn = 2 * np.pi * float(f)
+        wd = wn * np.sqrt(1 - damping ** 2)
+        e = np.exp(-damping * wn * dt)
+        k = wd * dt
+        c, sp = e * np.cos(k), e * np.sin(k) / k
+        b = [1 - sp, 2 * (sp - c), e * e - sp]
+        out[i] = np.max(np.abs(lfilter(b, [1.0, -2 * c, e * e], a, axis=0)), axis=0)
+    return out
+
+
+def srs_error_db(response, target, fs: float, bands=None, damping: float = 0.05):
+    """Per channel, the worst SRS error [dB] (``20·log10(SRS_y / SRS_d)`` at the third-octave centres
+    of ``bands``, default those of :func:`psd_bands_for`), signed, and its frequency [Hz]."""
+    d = _as2d(target)
+    bands = psd_bands_for(d, fs) if bands is None else np.asarray(bands)
+    sd = shock_response_spectrum(d, fs, bands[:, 1], damping)
+    sy = shock_response_spectrum(response, fs, bands[:, 1], damping)
+    db, hz = worst_band_db(sy ** 2, sd ** 2, bands)       # squared: worst_band_db works on energies
+    return db, hz

@@ -402,6 +402,8 @@ class RunSpec:
     drive0 : str, optional
         Initial drive file (CSV with ``time`` first, or RPC III ``.drv``), one column per input
         (default: zeros, the rig at rest).
+    srs_damping : float, optional
+        Also log the shock-response-spectrum error at this damping ratio (shock-like targets).
     ramp : (float, float), optional
         Level ramp-up ``(start_db, step_db)`` (see :func:`~dfid_fmi.iterate.run_dfid`).
     abort_response : dict, optional
@@ -425,6 +427,7 @@ class RunSpec:
     drive0: str | None = None
     abort_response: dict = field(default_factory=dict)
     ramp: tuple | None = None
+    srs_damping: float | None = None
 
     def __post_init__(self):
         from .io import DRIVE_FORMATS
@@ -463,6 +466,11 @@ class RunSpec:
         if self.plant.outputs is not None:
             limits.check_names(self.plant.outputs)
         set_(self, "abort_response", {k: list(v) for k, v in limits.bounds.items()})
+        if self.srs_damping is not None and not (isinstance(self.srs_damping, (int, float))
+                                                 and 0 < self.srs_damping < 1):
+            _fail("srs_damping", f"must be a damping ratio in (0, 1), got {self.srs_damping!r}")
+        if self.stop.accept and "srs_db" in self.stop.accept and self.srs_damping is None:
+            _fail("accept", "the srs_db criterion needs srs_damping (--srs)")
         if self.ramp is not None:
             from .iterate.loop import ramp_levels
 
@@ -709,7 +717,7 @@ def _iterate(spec, rig, target, law, model, drive0, folder, keep_responses, prog
                           slices=list(spec.slices) or None, limits=spec.plant.drive_limits(),
                           damage_exponent=spec.damage_exponent, keep_responses=keep_responses,
                           log_path=folder.path / "log.csv", progress=progress, abort=spec.response_limits(),
-                          on_test=on_test, ramp=spec.ramp)
+                          on_test=on_test, ramp=spec.ramp, srs_damping=spec.srs_damping)
     except DfidInterrupted as exc:
         if exc.result is None:
             folder.finish("interrupted")

@@ -38,3 +38,17 @@ def test_a_ramp_that_runs_out_of_tests_is_not_converged(linear_rig, model, targe
     res = run_dfid(linear_rig, target, InverseFRF(0.3), model=model, ramp=(-12, 3), max_iter=3, threshold_db=-30)
     assert not res.converged and res.iterations_to_threshold is None
     assert res.log["level_db"].max() < 0
+
+
+def test_a_ramp_with_time_slices_corrects_only_inside_them(linear_rig, model, target):
+    # a target that moves only inside the slice (at rest elsewhere), as a drive zeroed there needs
+    t = np.arange(target.shape[0]) * 0.001
+    window = np.clip(np.minimum(t - 2.2, 3.8 - t) / 0.3, 0, 1)[:, None]
+    rest = model.operating_point
+    local = rest + window * (target - rest)
+    res = run_dfid(linear_rig, local, InverseFRF(1.0), model=model, ramp=(-6, 3), slices=[(2.0, 4.0)],
+                   max_iter=15, threshold_db=-30, keep_responses=True)
+    outside = (t < 1.7) | (t > 4.3)                      # beyond the slice and its 0.2 s taper
+    assert all(np.all(d[outside] == 0.0) for d in res.drives)    # a zero drive scales to zero
+    assert list(dict.fromkeys(res.log["level_db"])) == [-6.0, -3.0, 0.0]
+    assert res.converged

@@ -13,6 +13,8 @@ psd_db     worst third-octave PSD error, |dB|                    ``<=x``
 damage     pseudo-damage ratio response / target                 ``=a:b``
 trac       time response assurance criterion (1 = same shape)    ``>=x``
 nee_dyn_db NEE with the target mean removed, per channel [dB]    ``<=x``
+srs_db     worst shock-response-spectrum error, |dB| (needs      ``<=x``
+           ``srs_damping`` / ``--srs``)
 ========== ===================================================== ==================
 """
 
@@ -33,7 +35,8 @@ MEASURES = {"rms_pct": ("rms_error_pct", ("<=",), "RMS error [%]"),
             "psd_db": ("psd_error_db", ("<=",), "|PSD error| [dB]"),
             "damage": ("damage_ratio", ("=",), "damage ratio"),
             "trac": ("trac", (">=",), "TRAC"),
-            "nee_dyn_db": ("nee_dyn_db", ("<=",), "NEE, mean removed [dB]")}
+            "nee_dyn_db": ("nee_dyn_db", ("<=",), "NEE, mean removed [dB]"),
+            "srs_db": ("srs_error_db", ("<=",), "|SRS error| [dB]")}
 
 _CRITERION = re.compile(r"^\s*([a-z_]+)\s*(<=|>=|=)\s*([^,]+?)\s*$")
 
@@ -91,7 +94,7 @@ class AcceptRule:
             text = f"{name}{op}{':'.join(f'{b:g}' for b in bounds)}"
             for channel, col in zip(outputs, self.columns(name, outputs)):
                 value = row.get(col, float("nan"))
-                if name == "psd_db":
+                if name in ("psd_db", "srs_db"):
                     value = abs(value)
                 ok = bool(np.isfinite(value)) and (value <= bounds[0] if op == "<=" else value >= bounds[0]
                                                     if op == ">=" else bounds[0] <= value <= bounds[1])

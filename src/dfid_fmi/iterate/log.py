@@ -47,6 +47,10 @@ class IterationLog:
         Output weights of the total NEE ``Σ w_p Σe_p² / Σ w_p Σd_p²``.
     damage_exponent : float or None
         Basquin exponent of ``damage_ratio[out]`` (None: not computed).
+    srs_damping : float, optional
+        With it (and ``step_size``), also the worst shock-response-spectrum error
+        ``srs_error_db[out]`` (maximax, this damping ratio, at the PSD bands' centres) and its
+        frequency ``srs_worst_hz[out]``: for shock-like targets.
     step_size : float, optional
         Time step [s]: with it, the third-octave PSD error ``psd_error_db[out]`` (worst band over
         the band holding 99 % of the target's energy, signed) and that band's centre
@@ -55,8 +59,10 @@ class IterationLog:
         CSV rewritten (atomically) by :meth:`write`.
     """
 
-    def __init__(self, target, inputs, outputs, *, weights, damage_exponent=5.0, path=None, step_size=None):
+    def __init__(self, target, inputs, outputs, *, weights, damage_exponent=5.0, path=None, step_size=None,
+                 srs_damping=None):
         self.inputs, self.outputs = tuple(inputs), tuple(outputs)
+        self.srs_damping = None if srs_damping is None else float(srs_damping)
         self.weights = weights
         self.damage_exponent = None if damage_exponent is None else float(damage_exponent)
         self.step_size = step_size
@@ -86,6 +92,10 @@ class IterationLog:
         if self.fs is not None:
             self.bands = psd_bands_for(target, self.fs)
             self.target_bands = band_psd(target, self.fs, self.bands)
+            if self.srs_damping is not None:
+                from ..metrics import shock_response_spectrum
+
+                self.target_srs = shock_response_spectrum(target, self.fs, self.bands[:, 1], self.srs_damping)
 
     def nee_db(self, e2) -> float:
         """The weighted total NEE [dB] (paper's, on the target as given) from per-channel error energies."""
@@ -136,6 +146,14 @@ class IterationLog:
             for j, name in enumerate(self.outputs):
                 cols[f"psd_error_db[{name}]"] = float(db[j])
                 cols[f"psd_worst_hz[{name}]"] = float(hz[j])
+            if self.srs_damping is not None:
+                from ..metrics import shock_response_spectrum
+
+                srs = shock_response_spectrum(response, self.fs, self.bands[:, 1], self.srs_damping)
+                db, hz = worst_band_db(srs ** 2, self.target_srs ** 2, self.bands)
+                for j, name in enumerate(self.outputs):
+                    cols[f"srs_error_db[{name}]"] = float(db[j])
+                    cols[f"srs_worst_hz[{name}]"] = float(hz[j])
         return cols
 
     def _input_columns(self, drive, clip_info) -> dict:

@@ -408,7 +408,7 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
              limits=None, damage_exponent: float | None = 5.0, damage_band=None, patience: int | None = None,
              min_improvement_db: float = 0.1, keep_responses: bool = False, keep_dir=None, log_path=None,
              progress=None, stop: StopRule | None = None, rollback: Rollback | None = None, abort=None,
-             on_test=None, ramp=None) -> DfidResult:
+             on_test=None, ramp=None, srs_damping: float | None = None) -> DfidResult:
     """Iterate a drive on a rig until the response matches the target.
 
     Each iteration is one physical test: play the drive, compute ``e = d − y``, log, stop at the
@@ -458,6 +458,8 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
         drive is scaled by the level step (exact for a linear plant) and the next level played,
         up to 0 dB, where the stop rule ends the run. Every row logs its ``level_db``; the best
         drive and ``iterations_to_threshold`` are those of the full level.
+    srs_damping : float, optional
+        Also log the shock-response-spectrum error at this damping ratio (e.g. 0.05).
     on_test : callable, optional
         ``on_test(iteration, drive, response, best)`` after every logged test, with ``best`` =
         (NEE [dB], iteration, drive, response) of the best test so far: where a run folder puts
@@ -486,7 +488,8 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     mask = None if not slices else slice_mask(target.shape[0], rig.step_size, slices, taper_s=slice_taper_s,
                                               start_time=rig.start_time)[:, None]
     log = IterationLog(target, rig.inputs, rig.outputs, weights=_as_weights(channel_weights, rig.outputs),
-                       damage_exponent=damage_exponent, path=log_path, step_size=rig.step_size)
+                       damage_exponent=damage_exponent, path=log_path, step_size=rig.step_size,
+                       srs_damping=srs_damping)
     _check_model(model, rig)
     law.scale = 1.0
     law.setup(model, target, mask)
