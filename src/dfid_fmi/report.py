@@ -420,30 +420,20 @@ def _fig_psd(run: _Run, c: str) -> str:
     ax[0].set_ylabel(f"PSD [({c})²/Hz]")
     ax[0].set_title(f"(a) Welch PSD, fs = {run.fs:g} Hz, {len(f) * 2 - 2}-sample Hann segments, 50 % overlap",
                     fontsize=9, loc="left")
-    try:
-        from .metrics import band_psd, psd_bands_for
+    from .metrics import BAND_FLOOR, band_psd, psd_bands_for
 
-        bands = psd_bands_for(d, run.fs)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            db = 10 * np.log10(band_psd(y, run.fs, bands)[:, 0] / band_psd(d, run.fs, bands)[:, 0])
-    except Exception:            # noqa: BLE001 - the band panel is an extra; the narrow-band ratio stands in
-        bands = None
-    if bands is not None and len(bands):
-        ax[1].axhspan(-tol, tol, color="g", alpha=0.18, lw=0, label=f"tolerance ±{tol:g} dB")
-        ax[1].semilogx(bands[:, 1], db, "o-", color="C0", ms=4, label="response / target, third-octave bands")
-        ok = np.isfinite(db)
-        if ok.any():
-            w = int(np.nanargmax(np.where(ok, np.abs(db), -1)))
-            ax[1].plot([bands[w, 1]], [db[w]], "o", mfc="none", mec="r", ms=11, mew=1.5,
-                       label=f"worst band {bands[w, 1]:.3g} Hz: {db[w]:+.2f} dB")
-        ax[1].set_title("(b) PSD error per third-octave band over the target's energy band", fontsize=9,
-                        loc="left")
-    else:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = 10 * np.log10(py / pd_)
-        ax[1].axhspan(-tol, tol, color="g", alpha=0.18, lw=0, label=f"tolerance ±{tol:g} dB")
-        ax[1].semilogx(f[sel], ratio[sel], color="C0", lw=0.8, label="response / target (Welch)")
-        ax[1].set_title("(b) PSD ratio", fontsize=9, loc="left")
+    bands = psd_bands_for(d, run.fs)
+    pdb, pyb = band_psd(d, run.fs, bands)[:, 0], band_psd(y, run.fs, bands)[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):       # the bands the metric judges (log.csv)
+        db = np.where(pdb > BAND_FLOOR * np.nanmax(pdb), 10 * np.log10(pyb / pdb), np.nan)
+    ax[1].axhspan(-tol, tol, color="g", alpha=0.18, lw=0, label=f"tolerance ±{tol:g} dB")
+    ax[1].semilogx(bands[:, 1], db, "o-", color="C0", ms=4, label="response / target, third-octave bands")
+    ok = np.isfinite(db)
+    if ok.any():
+        w = int(np.nanargmax(np.where(ok, np.abs(db), -1)))
+        ax[1].plot([bands[w, 1]], [db[w]], "o", mfc="none", mec="r", ms=11, mew=1.5,
+                   label=f"worst band {bands[w, 1]:.3g} Hz: {db[w]:+.2f} dB")
+    ax[1].set_title("(b) PSD error per third-octave band over the target's energy band", fontsize=9, loc="left")
     ax[1].axhline(0, color="0.4", lw=0.7)
     ax[1].set_xlim(f_lo, f_hi)
     ax[0].set_xlim(f_lo, f_hi)
