@@ -6,11 +6,12 @@ whole record and every channel, usually quoted in dB (``10·log10``).
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .errors import DfidConfigError
 
-__all__ = ["nee", "nee_db", "pseudo_damage", "damage_ratio", "rms_error_percent", "peak_error_percent", "trac",
+__all__ = ["nee", "nee_db", "pseudo_damage", "rainflow_cycles", "damage_ratio", "rms_error_percent", "peak_error_percent", "trac",
            "third_octave_bands", "band_psd", "psd_bands_for", "psd_error_db",
            "worst_band_db", "shock_response_spectrum", "srs_error_db"]
 
@@ -47,18 +48,101 @@ def nee_db(error, reference) -> float:
 
 def pseudo_damage(x, exponent: float = 5.0) -> float:
     """Relative pseudo-damage of a signal: ``Σ nᵢ · Sᵢ^m`` over its rainflow cycles (ranges Sᵢ,
-    counts nᵢ = 1 or ½), Basquin exponent ``m``. Counting by the ``rainflow`` package
-    (ASTM E1049-85); the unit is arbitrary, only ratios mean something."""
-    import rainflow
-
-    a = np.asarray(x, dtype=np.float64).reshape(-1)
+    counts nᵢ = 1 or ½), Basquin exponent ``m``, counted by :func:`rainflow_cycles` (ASTM E1049-85,
+    the ``rainflow`` package's algorithm); the unit is arbitrary, only ratios mean something."""
+    a = np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))
     if a.size < 3:
         return 0.0
-    cycles = rainflow.count_cycles(a)
-    if not cycles:
-        return 0.0
-    ranges, counts = np.array(cycles, dtype=np.float64).T
-    return float(np.sum(counts * ranges ** float(exponent)))
+    return float(_damage(a, float(exponent)))
+
+
+def rainflow_cycles(x):
+    """Rainflow cycles of a signal, in the order the ``rainflow`` package (3.x) yields them:
+    ``(ranges, counts, start indices, end indices)``; counts are 1 (full) or 0.5 (half cycles).
+
+    ASTM E1049-85 three-point counting on the reversals, half cycles for the residue — the
+    ``rainflow`` package's ``extract_cycles``, compiled (numba): one pass, a stack of reversal indices.
+    """
+    a = np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))
+    buf = np.empty((max(a.size, 1), 4))
+    n = _cycles(a, buf)
+    return buf[:n, 0], buf[:n, 1], buf[:n, 2].astype(np.int64), buf[:n, 3].astype(np.int64)
+
+
+@numba.njit(cache=True)
+def _reversals(a):
+    """Indices of the reversal points (first and last points included), as rainflow.reversals."""
+    n = a.shape[0]
+    idx = np.empty(n, dtype=np.int64)
+    if n < 2:
+        for i in range(n):
+            idx[i] = i
+        return idx[:n]
+    m = 0
+    idx[m] = 0
+    m += 1
+    x = a[1]
+    d_last = x - a[0]
+    for i in range(2, n):
+        x_next = a[i]
+        if x_next == x:
+            continue
+        d_next = x_next - x
+        if d_last * d_next < 0:
+            idx[m] = i - 1                # the last sample of a plateau, as rainflow.reversals
+            m += 1
+        x = x_next
+        d_last = d_next
+    idx[m] = n - 1 if n > 2 else 1
+    m += 1
+    return idx[:m]
+
+
+@numba.njit(cache=True)
+def _cycles(a, out):
+    """Fill ``out`` rows with (range, count, i1, i2); returns the number of cycles."""
+    rev = _reversals(a)
+    stack = np.empty(rev.shape[0], dtype=np.int64)
+    lo, hi = 0, 0                       # stack[lo:hi] holds the points (a deque: popleft = lo += 1)
+    nc = 0
+    for r in range(rev.shape[0]):
+        stack[hi] = rev[r]
+        hi += 1
+        while hi - lo >= 3:
+            x1, x2, x3 = a[stack[hi - 3]], a[stack[hi - 2]], a[stack[hi - 1]]
+            big_x = abs(x3 - x2)
+            big_y = abs(x2 - x1)
+            if big_x < big_y:
+                break
+            if hi - lo == 3:
+                out[nc, 0], out[nc, 1] = abs(a[stack[lo]] - a[stack[lo + 1]]), 0.5
+                out[nc, 2], out[nc, 3] = stack[lo], stack[lo + 1]
+                nc += 1
+                lo += 1
+            else:
+                out[nc, 0], out[nc, 1] = big_y, 1.0
+                out[nc, 2], out[nc, 3] = stack[hi - 3], stack[hi - 2]
+                nc += 1
+                last = stack[hi - 1]
+                hi -= 3
+                stack[hi] = last
+                hi += 1
+    while hi - lo > 1:
+        out[nc, 0], out[nc, 1] = abs(a[stack[lo]] - a[stack[lo + 1]]), 0.5
+        out[nc, 2], out[nc, 3] = stack[lo], stack[lo + 1]
+        nc += 1
+        lo += 1
+    return nc
+
+
+@numba.njit(cache=True)
+def _damage(a, m):
+    out = np.empty((a.shape[0], 4))
+    n = _cycles(a, out)
+    total = 0.0
+    for i in range(n):
+        total += out[i, 1] * out[i, 0] ** m
+    return total
 
 
 def damage_ratio(response, target, exponent: float = 5.0, target_damage=None) -> np.ndarray:
