@@ -214,8 +214,8 @@ def band_psd(x, fs: float, bands) -> np.ndarray:
     f, p = _spectrum(_as2d(x), fs)
     out = []
     for lo, _, hi in bands:
-        sel = (f >= lo) & (f < hi)
-        out.append(np.sum(p[sel], axis=0) if sel.any() else np.full(p.shape[1], np.nan))
+        i, j = np.searchsorted(f, lo, "left"), np.searchsorted(f, hi, "left")     # f is sorted: [lo, hi)
+        out.append(np.sum(p[i:j], axis=0) if j > i else np.full(p.shape[1], np.nan))
     return np.array(out)
 
 
