@@ -1,99 +1,342 @@
-"""Scale: one MIMO DFID iteration on a 1 h record at 1 kHz (3.6 M samples), 4 inputs x 4 outputs.
+"""Scale: one MIMO DFID iteration on rig-sized problems (N x N channels, records up to 1 h at 1 kHz).
 
-    python benchmarks/bench_scale.py [--hours 1.0] [--sizes 25,300,3600]
+    python benchmarks/bench_scale.py [--sizes 8,12] [--durations 25,1200,3600]
+                                     [--laws pt-fxlms,inverse-frf,adaptive-frf] [--cubic-sizes 8] [--quick]
 
-Plant: four masses on springs and dampers to ground, neighbours coupled by springs, a force on
-each mass and its displacement measured (a linear `PythonRig`: playback would otherwise dominate
-the FMU case for reasons unrelated to the update laws). Model: the plant's exact 1000-tap FIR.
-For each law (PT-Fx-LMS batch, regularized inverse FRF) and each record length, a fresh process
-runs `run_dfid` for one update (iteration 0 + one iteration) and reports the seconds of the law's
-set-up, of one play, of one correction, the whole wall time, and the process's peak resident
-memory. Goal: <= 10 s per iteration (play + update) and <= 2 GB peak at 1 h.
+Plants: N masses in a chain (mass m, a spring k to ground each, neighbours coupled by springs kc),
+modal damping ζ = 0.02 on every mode (lowest mode 5 Hz, highest ≈ 8.7 Hz), a force on each mass
+and its displacement measured: a linear `PythonRig` (`linear_plant`, ZOH) and, for the sizes in
+``--cubic-sizes``, a nonlinear variant with cubic springs to ground (k3 x³, ≈ 30 % of the linear
+spring force at 2σ of the target), integrated by RK4 in a numba kernel defined here.
+
+Model for the laws: the plant's exact small-signal FIR (`numeric_linearization`, ``--taps`` taps;
+with ζ = 0.02 at 5 Hz the pulse response decays as e^(-0.63 t), 8192 taps leave ≈ -45 dB), with
+the identification band 0–20 Hz recorded so the inverse laws taper there. Target: Gaussian noise
+low-passed at 15 Hz, 0.01 m RMS per channel.
+
+Every case runs in a fresh (spawned) process and is timed separately:
+
+* identification: one process per (plant, size), `identify(rig, --id, rms=..., duration_s=--id-s,
+  n_taps=--id-taps, validate=False)`: MIMO H1 (default) or LS from one multi-input excitation
+  (plays included). It does not depend on the target length.
+* per (plant, size, record length, law): law set-up; one play; the first correction (from a zero
+  drive) and a second one after playing the corrected drive (the one that matters for the
+  adaptive law's secant update and Anderson step); the log: its set-up (target damage, PSD
+  bands) and one `IterationLog.add` row with every metric `run_dfid` logs by default (NEE per
+  channel, TRAC, rainflow pseudo-damage ratio, third-octave PSD error), plus the shock response
+  spectrum the log adds when ``srs_damping`` is set; and the process's peak resident memory
+  (``ru_maxrss``). "iteration" = play + second correction + log row.
+
+A case whose process passes ``--timeout`` seconds or ``--max-rss-gb`` resident memory is stopped
+and reported as skipped (with what was predicted or seen). Prints one Markdown table.
+Goals (issue 17): at 1 h × 8×8 and at 20 min × 12×12 one iteration ≤ 10 s, peak ≤ 4 GB, set-up ≤ 30 s.
 """
 
 from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
+import queue as queue_mod
 import resource
 import time
 
+import numba
 import numpy as np
 
+H = 0.001                  # step [s]
+MASS, ZETA, F1_HZ = 100.0, 0.02, 5.0
+K_GROUND = MASS * (2 * np.pi * F1_HZ) ** 2
+K_COUPLE = 0.5 * K_GROUND
+K_CUBIC = 7.0e7            # N/m^3
+TARGET_RMS, TARGET_HZ, BAND_HZ = 0.01, 15.0, (0.0, 20.0)
+ID_RMS = 300.0             # N per input (≈ the target's displacement level)
 
-def _plant():
+
+# --------------------------------------------------------------------------- plants
+
+def _matrices(n):
+    """(M, C, K) of the chain: modal damping ZETA on every mode."""
+    k = np.diag([K_GROUND + 2 * K_COUPLE] * n) - K_COUPLE * (np.eye(n, k=1) + np.eye(n, k=-1))
+    k[0, 0] -= K_COUPLE
+    k[-1, -1] -= K_COUPLE
+    w2, phi = np.linalg.eigh(k / MASS)              # mass-normalized modes (M = m I)
+    c = MASS * phi @ np.diag(2 * ZETA * np.sqrt(w2)) @ phi.T
+    return MASS * np.eye(n), c, k
+
+
+def _names(n):
+    return [f"F{i + 1}" for i in range(n)], [f"x{i + 1}" for i in range(n)]
+
+
+def linear_chain(n):
     from dfid_fmi.rig.python_plants import linear_plant
 
-    n = 4
-    m, k, c, kc = 100.0, 4.0e4, 800.0, 1.5e4
-    K = np.diag([k + 2 * kc] * n) - kc * (np.eye(n, k=1) + np.eye(n, k=-1))
-    K[0, 0] -= kc
-    K[-1, -1] -= kc
-    a = np.block([[np.zeros((n, n)), np.eye(n)], [-K / m, -c / m * np.eye(n)]])
-    b = np.vstack([np.zeros((n, n)), np.eye(n) / m])
+    m, c, k = _matrices(n)
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-k / MASS, -c / MASS]])
+    b = np.vstack([np.zeros((n, n)), np.eye(n) / MASS])
     cc = np.hstack([np.eye(n), np.zeros((n, n))])
-    return linear_plant(a, b, cc, inputs=[f"F{i + 1}" for i in range(n)], outputs=[f"x{i + 1}" for i in range(n)])
+    ins, outs = _names(n)
+    return linear_plant(a, b, cc, step_size=H, inputs=ins, outputs=outs, name=f"chain{n}")
 
 
-def _run(law_name, seconds, queue):
+@numba.njit(cache=True, inline="always")
+def _cubic_acc(f, x, v, c, k, k3, m, out):
+    n = x.shape[0]
+    for i in range(n):
+        acc = f[i] - k3 * x[i] * x[i] * x[i]
+        for j in range(n):
+            acc -= c[i, j] * v[j] + k[i, j] * x[j]
+        out[i] = acc / m
+
+
+@numba.njit(cache=True)
+def _cubic_kernel(drive, out, c, k, k3, m, h, n_sub):
+    """RK4 (n_sub sub-steps, force held) of m x'' + C x' + K x + k3 x³ = F; out[k] = x before stepping."""
+    n_rows, n = drive.shape
+    x, v = np.zeros(n), np.zeros(n)
+    xs, vs = np.zeros(n), np.zeros(n)
+    a1, a2, a3, a4 = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+    v2, v3, v4 = np.zeros(n), np.zeros(n), np.zeros(n)
+    dt = h / n_sub
+    for r in range(n_rows):
+        f = drive[r]
+        for i in range(n):
+            out[r, i] = x[i]
+        if r == n_rows - 1:
+            break
+        for _ in range(n_sub):
+            _cubic_acc(f, x, v, c, k, k3, m, a1)
+            for i in range(n):
+                xs[i] = x[i] + 0.5 * dt * v[i]
+                v2[i] = v[i] + 0.5 * dt * a1[i]
+            _cubic_acc(f, xs, v2, c, k, k3, m, a2)
+            for i in range(n):
+                xs[i] = x[i] + 0.5 * dt * v2[i]
+                v3[i] = v[i] + 0.5 * dt * a2[i]
+            _cubic_acc(f, xs, v3, c, k, k3, m, a3)
+            for i in range(n):
+                xs[i] = x[i] + dt * v3[i]
+                v4[i] = v[i] + dt * a3[i]
+            _cubic_acc(f, xs, v4, c, k, k3, m, a4)
+            for i in range(n):
+                x[i] = x[i] + dt / 6.0 * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
+                v[i] = v[i] + dt / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
+        for i in range(n):
+            if not (np.isfinite(x[i]) and np.isfinite(v[i])):
+                return 1, r
+    return 0, n_rows
+
+
+def cubic_chain(n, n_sub=2):
+    from dfid_fmi.rig.python_plants import PythonPlant
+
+    _, c, k = _matrices(n)
+    c, k = np.ascontiguousarray(c), np.ascontiguousarray(k)
+    ins, outs = _names(n)
+
+    def kernel(drive, params, out, h):
+        return _cubic_kernel(np.ascontiguousarray(drive), out, c, k, K_CUBIC, MASS, h, n_sub)
+
+    return PythonPlant(name=f"cubic-chain{n}", inputs=tuple(ins), outputs=tuple(outs), parameters={},
+                       default_step_size=H, kernel=kernel,
+                       failures={1: "the state became non-finite"})
+
+
+def _rig(plant, n):
     from dfid_fmi import PythonRig
-    from dfid_fmi.identify import LinearModel, numeric_linearization
-    from dfid_fmi.iterate import InverseFRF, PTFxLMS, run_dfid
 
-    h = 0.001
-    rig = PythonRig(_plant())
-    model = numeric_linearization(rig, n_taps=1000, amplitude=1.0)
-    model = LinearModel(taps=model.taps, step_size=h, inputs=rig.inputs, outputs=rig.outputs)
-    n = int(seconds / h)
-    rng = np.random.default_rng(0)
+    rig = PythonRig(linear_chain(n) if plant == "linear" else cubic_chain(n))
+    rig.play(np.zeros((10, n)))            # compile outside the timing
+    return rig
+
+
+def _peak_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+# --------------------------------------------------------------------------- cases (child processes)
+
+def _identify_case(plant, n, method, id_s, id_taps, nperseg, q):
+    from dfid_fmi.identify import identify
+
+    rig = _rig(plant, n)
+    t0 = time.perf_counter()
+    model = identify(rig, method, rms=ID_RMS, duration_s=id_s, n_taps=id_taps, band_hz=BAND_HZ,
+                     nperseg=nperseg, validate=False)
+    t_id = time.perf_counter() - t0
+    q.put(dict(kind="id", identify_s=t_id, quality_db=float(model.quality["identification"]),
+               peak_rss_mb=_peak_mb()))
+
+
+def _law(name):
+    from dfid_fmi.iterate import AdaptiveInverseFRF, InverseFRF, PTFxLMS
+
+    return {"pt-fxlms": PTFxLMS, "inverse-frf": InverseFRF, "adaptive-frf": AdaptiveInverseFRF}[name](1.0)
+
+
+def _target(n, seconds):
     from scipy import signal
 
-    sos = signal.butter(4, 5.0, fs=1 / h, output="sos")
-    target = signal.sosfilt(sos, rng.standard_normal((n, 4)), axis=0) * 0.01
-    law = PTFxLMS(1.0) if law_name == "pt-fxlms" else InverseFRF(1.0)
-    rig.play(target[:10] * 0)            # compile outside the timing
-    t1 = time.perf_counter()
-    law.setup(model, target)
-    t_setup = time.perf_counter() - t1
+    k = int(round(seconds / H))
+    sos = signal.butter(4, TARGET_HZ, fs=1 / H, output="sos")
+    t = signal.sosfilt(sos, np.random.default_rng(0).standard_normal((k, n)), axis=0)
+    t *= TARGET_RMS / np.sqrt(np.mean(t * t, axis=0))
+    return t
+
+
+def _law_case(plant, n, seconds, law_name, taps, q):
+    from dfid_fmi.identify import LinearModel, numeric_linearization
+    from dfid_fmi.iterate.log import IterationLog
+    from dfid_fmi.metrics import nee_db, shock_response_spectrum
+
+    rig = _rig(plant, n)
+    lin = numeric_linearization(rig, n_taps=taps, amplitude=1.0)
+    model = LinearModel(taps=lin.taps, step_size=H, inputs=rig.inputs, outputs=rig.outputs,
+                        operating_point=lin.operating_point, info={"band_hz": list(BAND_HZ)})
+    del lin
+    target = _target(n, seconds)
+    law = _law(law_name)
+    r = dict(kind="law")
     t0 = time.perf_counter()
-    res = run_dfid(rig, target, law, model=model, max_iter=1, threshold_db=-np.inf, progress=False)
-    wall = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    response = rig.play(res.drive)
-    t_play = time.perf_counter() - t1
+    law.setup(model, target)
+    r["setup_s"] = time.perf_counter() - t0
+    drive = np.zeros_like(target)
+    error = target - rig.play(drive)
+    t0 = time.perf_counter()
+    du = law.correction(drive, error)
+    r["corr1_s"] = time.perf_counter() - t0
+    drive = drive + du
+    del du
+    t0 = time.perf_counter()
+    response = rig.play(drive)
+    r["play_s"] = time.perf_counter() - t0
     error = target - response
-    del response
-    t1 = time.perf_counter()
-    law.correction(res.drive, error)
-    t_corr = time.perf_counter() - t1
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    queue.put(dict(law=law_name, record_s=seconds, samples=n, setup_s=t_setup, play_s=t_play,
-                   correction_s=t_corr, iteration_s=t_play + t_corr, run_dfid_wall_s=wall,
-                   peak_rss_mb=peak_mb, nee_db=[round(float(v), 2) for v in res.log["nee_db"]]))
+    r["nee_db"] = float(nee_db(error, target))
+    t0 = time.perf_counter()
+    du = law.correction(drive, error)
+    r["corr2_s"] = time.perf_counter() - t0
+    del du
+    t0 = time.perf_counter()
+    log = IterationLog(target, rig.inputs, rig.outputs, weights=np.ones(n), damage_exponent=5.0, step_size=H)
+    r["log_setup_s"] = time.perf_counter() - t0
+    e2 = np.sum(error * error, axis=0)
+    t0 = time.perf_counter()
+    log.add(1, drive, response, error, e2, step=1.0, wall_s=0.0)
+    r["log_row_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    shock_response_spectrum(response, 1 / H, log.bands[:, 1], 0.05)
+    r["srs_s"] = time.perf_counter() - t0
+    r["iteration_s"] = r["play_s"] + r["corr2_s"] + r["log_row_s"]
+    r["peak_rss_mb"] = _peak_mb()
+    q.put(r)
+
+
+def _rss_gb(pid):
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 2 ** 20
+    except OSError:
+        pass
+    return 0.0
+
+
+def _spawn(ctx, target, args, timeout, max_rss_gb):
+    """Run ``target(*args, queue)`` in a fresh process; (result dict, note) with the note set when stopped."""
+    q = ctx.Queue()
+    p = ctx.Process(target=target, args=(*args, q))
+    t0 = time.perf_counter()
+    p.start()
+    peak = 0.0
+    while True:
+        try:
+            row = q.get(timeout=0.5)
+            p.join()
+            row["case_wall_s"] = time.perf_counter() - t0
+            return row, ""
+        except queue_mod.Empty:
+            pass
+        peak = max(peak, _rss_gb(p.pid))
+        wall = time.perf_counter() - t0
+        why = (f"stopped after {wall:.0f} s (> {timeout:.0f} s)" if wall > timeout else
+               f"stopped at {peak:.1f} GB RSS (> {max_rss_gb:g} GB)" if peak > max_rss_gb else
+               f"process died (exit {p.exitcode}, {peak:.1f} GB RSS seen)" if not p.is_alive() else "")
+        if why:
+            if p.is_alive():
+                p.kill()
+            p.join()
+            return {}, why
+
+
+def _adaptive_estimate_gb(n, seconds, taps):
+    """Arrays AdaptiveInverseFRF keeps: Hann partition (W, K) and Ĥ, Ĥ₀, ΣΔYΔUᴴ, ΣΔUΔUᴴ (F, N, N) complex."""
+    k = int(seconds / H)
+    n_win = max(1, int(round(2 * seconds / 4.0)) - 1)
+    f = (2 * k + 2 * taps) // 2 + 1
+    return (n_win * k * 8 + 4 * f * n * n * 16) / 2 ** 30
+
+
+# --------------------------------------------------------------------------- main
+
+def _fmt(v, digits=2):
+    return "–" if v is None else f"{v:.{digits}f}"
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", default="25,300,3600", help="record lengths in seconds")
+    ap.add_argument("--sizes", default="8,12", help="N of the linear N x N plants")
+    ap.add_argument("--cubic-sizes", default="8", help="N of the cubic-spring variants ('' for none)")
+    ap.add_argument("--durations", default="25,1200,3600", help="record lengths [s]")
+    ap.add_argument("--laws", default="pt-fxlms,inverse-frf,adaptive-frf")
+    ap.add_argument("--taps", type=int, default=8192, help="taps of the exact FIR the laws use")
+    ap.add_argument("--id", default="h1", choices=["h1", "ls", "none"], help="identification method timed")
+    ap.add_argument("--id-s", type=float, default=300.0, help="identification record [s]")
+    ap.add_argument("--id-taps", type=int, default=8192)
+    ap.add_argument("--nperseg", type=int, default=16384)
+    ap.add_argument("--timeout", type=float, default=180.0, help="stop a case after this many seconds")
+    ap.add_argument("--max-rss-gb", type=float, default=18.0, help="stop a case above this resident memory")
+    ap.add_argument("--quick", action="store_true", help="8x8 linear only, 25 s, short identification")
     args = ap.parse_args(argv)
+    if args.quick:
+        args.sizes, args.cubic_sizes, args.durations, args.id_s = "8", "", "25", 60.0
+    durations = [float(s) for s in args.durations.split(",") if s]
+    laws = [s for s in args.laws.split(",") if s]
+    cases = [("linear", int(s)) for s in args.sizes.split(",") if s]
+    cases += [("cubic", int(s)) for s in args.cubic_sizes.split(",") if s]
     ctx = mp.get_context("spawn")
     rows = []
-    for seconds in [float(s) for s in args.sizes.split(",")]:
-        for law in ("pt-fxlms", "inverse-frf"):
-            q = ctx.Queue()
-            p = ctx.Process(target=_run, args=(law, seconds, q))
-            p.start()
-            row = q.get()
-            p.join()
-            rows.append(row)
-            print(f"{law:12s} {seconds:7.0f} s ({row['samples']:>9d} samples): set-up {row['setup_s']:6.2f} s, "
-                  f"play {row['play_s']:6.2f} s, correction {row['correction_s']:6.2f} s -> iteration "
-                  f"{row['iteration_s']:6.2f} s; run_dfid(1 update) {row['run_dfid_wall_s']:6.2f} s; "
-                  f"peak RSS {row['peak_rss_mb']:7.0f} MB; NEE {row['nee_db']}", flush=True)
-    big = [r for r in rows if r["record_s"] >= 3600]
-    if big:
-        ok = all(r["iteration_s"] <= 10 and r["peak_rss_mb"] <= 2048 for r in big)
-        print(f"goal at 1 h (<= 10 s per iteration, <= 2 GB peak): {'met' if ok else 'NOT met'}")
+    t_all = time.perf_counter()
+    for plant, n in cases:
+        if args.id != "none":
+            r, note = _spawn(ctx, _identify_case, (plant, n, args.id, args.id_s, args.id_taps, args.nperseg),
+                             args.timeout, args.max_rss_gb)
+            rows.append(dict(plant=plant, n=n, record_s=args.id_s, law=f"identify ({args.id}, {args.id_taps} taps)",
+                             note=note or f"model NEE {r['quality_db']:.1f} dB", **r))
+            print(rows[-1], flush=True)
+        for seconds in durations:
+            for law in laws:
+                if law == "adaptive-frf" and (est := _adaptive_estimate_gb(n, seconds, args.taps)) > args.max_rss_gb:
+                    rows.append(dict(plant=plant, n=n, record_s=seconds, law=law,
+                                     note=f"skipped: keeps ≈ {est:.0f} GB of arrays (> {args.max_rss_gb:g} GB)"))
+                    print(rows[-1], flush=True)
+                    continue
+                r, note = _spawn(ctx, _law_case, (plant, n, seconds, law, args.taps), args.timeout,
+                                 args.max_rss_gb)
+                rows.append(dict(plant=plant, n=n, record_s=seconds, law=law,
+                                 note=note or f"NEE after 1 update {r['nee_db']:.1f} dB", **r))
+                print(rows[-1], flush=True)
+    print()
+    print("| plant | N×N | record s | law | identify s | set-up s | play s | correction s (1st / 2nd) "
+          "| log set-up s | log row s | + SRS s | iteration s | peak MB | case wall s | note |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        corr = (f"{r['corr1_s']:.2f} / {r['corr2_s']:.2f}" if "corr1_s" in r else "–")
+        print(f"| {r['plant']} | {r['n']}×{r['n']} | {r['record_s']:.0f} | {r['law']} | {_fmt(r.get('identify_s'))} "
+              f"| {_fmt(r.get('setup_s'))} | {_fmt(r.get('play_s'))} | {corr} | {_fmt(r.get('log_setup_s'))} "
+              f"| {_fmt(r.get('log_row_s'))} | {_fmt(r.get('srs_s'))} | {_fmt(r.get('iteration_s'))} "
+              f"| {_fmt(r.get('peak_rss_mb'), 0)} | {_fmt(r.get('case_wall_s'), 0)} | {r['note']} |")
+    print(f"\ntotal wall {time.perf_counter() - t_all:.0f} s")
 
 
 if __name__ == "__main__":

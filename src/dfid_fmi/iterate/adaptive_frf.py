@@ -68,14 +68,21 @@ def _inner_taper(f, band_hz, fraction: float) -> np.ndarray:
     return w
 
 
-def _hann_partition(k: int, n_win: int) -> np.ndarray:
-    """``n_win`` Hann windows over ``k`` rows with 50 % overlap, normalized to sum to 1 at every row."""
+def _hann_partition(k: int, n_win: int) -> list:
+    """``n_win`` Hann windows over ``k`` rows with 50 % overlap, normalized to sum to 1 at every row, each as
+    ``(first row, weights over its support)``: O(k) memory (a row lies in at most two windows)."""
     if n_win <= 1:
-        return np.ones((1, k))
+        return [(0, np.ones(k))]
     hop = (k - 1) / (n_win - 1)
-    x = (np.arange(k)[None, :] - hop * np.arange(n_win)[:, None]) / hop
-    w = np.where(np.abs(x) < 1, 0.5 + 0.5 * np.cos(np.pi * x), 0.0)
-    return w / w.sum(axis=0, keepdims=True)
+    rows = np.arange(k)
+    windows, total = [], np.zeros(k)
+    for w in range(n_win):
+        i0, i1 = max(0, int(np.floor((w - 1) * hop))), min(k, int(np.ceil((w + 1) * hop)) + 1)
+        x = (rows[i0:i1] - w * hop) / hop
+        weight = np.where(np.abs(x) < 1, 0.5 + 0.5 * np.cos(np.pi * x), 0.0)
+        total[i0:i1] += weight
+        windows.append((i0, weight))
+    return [(i0, weight / total[i0:i0 + weight.size]) for i0, weight in windows]
 
 
 class AdaptiveInverseFRF(UpdateLaw):
@@ -153,7 +160,7 @@ class AdaptiveInverseFRF(UpdateLaw):
             fade[:n_edge], fade[k - n_edge:] = ramp, ramp[::-1]
         self.fade = fade[:, None]
         n_win = 1 if self.window_s is None else max(1, int(round(2 * k * model.step_size / self.window_s)) - 1)
-        self.windows = _hann_partition(k, n_win)                                # (W, K), Σ_w = 1
+        self.windows = _hann_partition(k, n_win)                                # Σ_w = 1 at every row
         self.history = []                                                      # (drive, error) of recent tests
         self.target = target
         self.previous = None                                                   # (U, Y) spectra of the last test
@@ -215,17 +222,21 @@ class AdaptiveInverseFRF(UpdateLaw):
         self.history = (self.history + [(drive.copy(), error.copy())])[-(self.depth + 1):]
         if len(self.history) < 2:
             return drive, error
-        du = np.stack([drive - u for u, _ in self.history[:-1]], -1)          # (K, M, m)
-        de = np.stack([error - e for _, e in self.history[:-1]], -1)          # (K, P, m)
-        m = du.shape[-1]
-        gram = np.einsum("kpi,kpj->kij", de, de)                               # per-sample contributions
-        rhs = np.einsum("kpi,kp->ki", de, error)
+        past = self.history[:-1]
+        m = len(past)
         gamma = np.zeros((error.shape[0], m))
-        for phi in self.windows:
-            a = np.einsum("k,kij->ij", phi, gram)
-            g = np.linalg.solve(a + (1e-6 * np.trace(a) + 1e-300) * np.eye(m), phi @ rhs)
-            gamma += phi[:, None] * g[None, :]
-        return drive - np.einsum("kmi,ki->km", du, gamma), error - np.einsum("kpi,ki->kp", de, gamma)
+        for i0, phi in self.windows:                    # one window's slice at a time: no (K, ., m) array
+            i1 = i0 + phi.size
+            de = np.stack([error[i0:i1] - e[i0:i1] for _, e in past], -1)    # (L, P, m)
+            a = np.einsum("k,kpi,kpj->ij", phi, de, de)
+            g = np.linalg.solve(a + (1e-6 * np.trace(a) + 1e-300) * np.eye(m),
+                                np.einsum("k,kpi,kp->i", phi, de, error[i0:i1]))
+            gamma[i0:i1] += phi[:, None] * g[None, :]
+        u_star, e_star = drive.copy(), error.copy()
+        for i, (u, e) in enumerate(past):
+            u_star -= gamma[:, i:i + 1] * (drive - u)
+            e_star -= gamma[:, i:i + 1] * (error - e)
+        return u_star, e_star
 
     def correction(self, drive, error):
         response = self.target - error
