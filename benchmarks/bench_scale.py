@@ -12,7 +12,7 @@ spring force at 2σ of the target), integrated by RK4 in a numba kernel defined 
 Model for the laws: the plant's exact small-signal FIR (`numeric_linearization`, ``--taps`` taps;
 with ζ = 0.02 at 5 Hz the pulse response decays as e^(-0.63 t), 8192 taps leave ≈ -45 dB), with
 the identification band 0–20 Hz recorded so the inverse laws taper there. Target: Gaussian noise
-low-passed at 15 Hz, 0.01 m RMS per channel.
+band-limited to 0.2–15 Hz (an ideal filter), faded in and out over 1 s, 0.01 m RMS per channel.
 
 Every case runs in a fresh (spawned) process and is timed separately:
 
@@ -175,11 +175,17 @@ def _law(name):
 
 
 def _target(n, seconds):
+    """Gaussian noise band-limited to 0.2–TARGET_HZ (an ideal filter: no energy left above the model's band,
+    which no band-limited law could correct), faded in and out over 1 s (a field record starts at rest)."""
     from scipy import signal
 
     k = int(round(seconds / H))
-    sos = signal.butter(4, TARGET_HZ, fs=1 / H, output="sos")
-    t = signal.sosfilt(sos, np.random.default_rng(0).standard_normal((k, n)), axis=0)
+    spec = np.fft.rfft(np.random.default_rng(0).standard_normal((k, n)), axis=0)
+    f = np.fft.rfftfreq(k, H)
+    spec[(f < 0.2) | (f > TARGET_HZ)] = 0.0
+    t = np.fft.irfft(spec, n=k, axis=0)
+    del spec
+    t *= signal.windows.tukey(k, 2.0 / seconds)[:, None]
     t *= TARGET_RMS / np.sqrt(np.mean(t * t, axis=0))
     return t
 
@@ -202,20 +208,22 @@ def _law_case(plant, n, seconds, law_name, taps, q):
     r["setup_s"] = time.perf_counter() - t0
     drive = np.zeros_like(target)
     error = target - rig.play(drive)
-    t0 = time.perf_counter()
-    du = law.correction(drive, error)
-    r["corr1_s"] = time.perf_counter() - t0
-    drive = drive + du
-    del du
-    t0 = time.perf_counter()
-    response = rig.play(drive)
-    r["play_s"] = time.perf_counter() - t0
-    error = target - response
-    r["nee_db"] = float(nee_db(error, target))
-    t0 = time.perf_counter()
-    du = law.correction(drive, error)
-    r["corr2_s"] = time.perf_counter() - t0
-    del du
+    # a law with memory of past tests (adaptive-frf: secant sums, `depth` tests for the Anderson step)
+    # is timed once that memory is full: depth + 2 corrections; a memoryless law after 2
+    n_corr = getattr(law, "depth", 0) + 2
+    for i in range(n_corr):
+        t0 = time.perf_counter()
+        du = law.correction(drive, error)
+        r["corr1_s" if i == 0 else "corr2_s"] = time.perf_counter() - t0
+        drive = drive + du
+        del du
+        t0 = time.perf_counter()
+        response = rig.play(drive)
+        r["play_s"] = time.perf_counter() - t0
+        error = target - response
+        r["nee_db"] = float(nee_db(error, target))
+    r["corrections"] = n_corr
+    r["form"] = law.describe().get("form", "")
     t0 = time.perf_counter()
     log = IterationLog(target, rig.inputs, rig.outputs, weights=np.ones(n), damage_exponent=5.0, step_size=H)
     r["log_setup_s"] = time.perf_counter() - t0
@@ -269,14 +277,6 @@ def _spawn(ctx, target, args, timeout, max_rss_gb):
             return {}, why
 
 
-def _adaptive_estimate_gb(n, seconds, taps):
-    """Arrays AdaptiveInverseFRF keeps: Hann partition (W, K) and Ĥ, Ĥ₀, ΣΔYΔUᴴ, ΣΔUΔUᴴ (F, N, N) complex."""
-    k = int(seconds / H)
-    n_win = max(1, int(round(2 * seconds / 4.0)) - 1)
-    f = (2 * k + 2 * taps) // 2 + 1
-    return (n_win * k * 8 + 4 * f * n * n * 16) / 2 ** 30
-
-
 # --------------------------------------------------------------------------- main
 
 def _fmt(v, digits=2):
@@ -316,15 +316,10 @@ def main(argv=None):
             print(rows[-1], flush=True)
         for seconds in durations:
             for law in laws:
-                if law == "adaptive-frf" and (est := _adaptive_estimate_gb(n, seconds, args.taps)) > args.max_rss_gb:
-                    rows.append(dict(plant=plant, n=n, record_s=seconds, law=law,
-                                     note=f"skipped: keeps ≈ {est:.0f} GB of arrays (> {args.max_rss_gb:g} GB)"))
-                    print(rows[-1], flush=True)
-                    continue
                 r, note = _spawn(ctx, _law_case, (plant, n, seconds, law, args.taps), args.timeout,
                                  args.max_rss_gb)
                 rows.append(dict(plant=plant, n=n, record_s=seconds, law=law,
-                                 note=note or f"NEE after 1 update {r['nee_db']:.1f} dB", **r))
+                                 note=note or f"NEE after {r['corrections']} updates {r['nee_db']:.1f} dB", **r))
                 print(rows[-1], flush=True)
     print()
     print("| plant | N×N | record s | law | identify s | set-up s | play s | correction s (1st / 2nd) "

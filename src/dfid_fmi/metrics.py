@@ -137,21 +137,56 @@ def _cycles(a, out):
 
 @numba.njit(cache=True)
 def _damage(a, m):
-    out = np.empty((a.shape[0], 4))
-    n = _cycles(a, out)
+    """Σ count · range^m over the rainflow cycles of ``a``, in :func:`_cycles`' order, without storing them."""
+    rev = _reversals(a)
+    stack = np.empty(rev.shape[0], dtype=np.int64)
+    lo, hi = 0, 0
     total = 0.0
-    for i in range(n):
-        total += out[i, 1] * out[i, 0] ** m
+    for r in range(rev.shape[0]):
+        stack[hi] = rev[r]
+        hi += 1
+        while hi - lo >= 3:
+            x1, x2, x3 = a[stack[hi - 3]], a[stack[hi - 2]], a[stack[hi - 1]]
+            big_x = abs(x3 - x2)
+            big_y = abs(x2 - x1)
+            if big_x < big_y:
+                break
+            if hi - lo == 3:
+                total += 0.5 * abs(a[stack[lo]] - a[stack[lo + 1]]) ** m
+                lo += 1
+            else:
+                total += 1.0 * big_y ** m
+                last = stack[hi - 1]
+                hi -= 3
+                stack[hi] = last
+                hi += 1
+    while hi - lo > 1:
+        total += 0.5 * abs(a[stack[lo]] - a[stack[lo + 1]]) ** m
+        lo += 1
     return total
+
+
+@numba.njit(cache=True, parallel=True)
+def _damage_columns(x, m):
+    out = np.zeros(x.shape[1])
+    for j in numba.prange(x.shape[1]):
+        if x.shape[0] >= 3:
+            out[j] = _damage(np.ascontiguousarray(x[:, j]), m)
+    return out
+
+
+def pseudo_damage_columns(x, exponent: float = 5.0) -> np.ndarray:
+    """:func:`pseudo_damage` of every column of ``x`` (K, P), the columns counted in parallel."""
+    return _damage_columns(np.asarray(_as2d(x), dtype=np.float64), float(exponent))
 
 
 def damage_ratio(response, target, exponent: float = 5.0, target_damage=None) -> np.ndarray:
     """Per-channel pseudo-damage of the response over that of the target (1.0 = equal)."""
     y = _as2d(response)
     d = _as2d(target)
-    ref = (np.array([pseudo_damage(d[:, j], exponent) for j in range(d.shape[1])])
-           if target_damage is None else np.asarray(target_damage, dtype=np.float64))
-    num = np.array([pseudo_damage(y[:, j], exponent) for j in range(y.shape[1])])
+    ref = (pseudo_damage_columns(d, exponent) if target_damage is None
+           else np.asarray(target_damage, dtype=np.float64))
+    num = pseudo_damage_columns(y, exponent)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(ref > 0, num / ref, np.nan)
 
@@ -204,8 +239,12 @@ def _spectrum(x, fs):
     """(f, |X|²) of the mean-removed record: a periodogram of the whole record, no window, so band sums
     are the record's band energies exactly (Parseval); target and response are compared as given
     records, not as estimates of a random process."""
-    x = x - x.mean(axis=0)
-    return np.fft.rfftfreq(x.shape[0], 1.0 / fs), np.abs(np.fft.rfft(x, axis=0)) ** 2
+    from scipy import fft as sfft
+
+    spec = sfft.rfft(x - x.mean(axis=0), axis=0, workers=-1)
+    power = spec.real ** 2
+    power += spec.imag ** 2
+    return np.fft.rfftfreq(x.shape[0], 1.0 / fs), power
 
 
 def band_psd(x, fs: float, bands) -> np.ndarray:

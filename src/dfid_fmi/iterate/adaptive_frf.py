@@ -36,10 +36,21 @@ per Hann window of ``window_s`` (50 % overlap, a partition of unity) and blended
 extrapolation follows a plant whose local gain changes along the record (end stops engaging, a
 damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 85 tests over the 18
 cells instead of 108 without it, and no cell needing more.
+
+Long records (rig-sized problems: tens of minutes × many channels) use the *blocked* form
+(``blocked=None``: automatically when the padded record would need more than four times the
+block grid): Ĥ, Ĥ₀ and the secant sums live on a grid of ``block_fft`` points (default
+``max(2¹⁵, 4 Q)`` rounded to a fast length — a frequency resolution finer than the identified
+FIR's), the secant sums are Welch averages of the (ΔU, ΔY) pair over Hann segments of that length
+(50 % overlap) instead of the smoothed full-record cross products, and the regularized inverse is
+applied as a two-sided FIR of ``block_fft`` taps by overlap-add over time blocks, so no array is
+(record × outputs × inputs); the stored past tests of the Anderson step are float32 there. The
+two forms agree to the inverse's impulse-response truncation (``tests/iterate/test_adaptive_frf.py``).
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from scipy import fft as sfft
 from scipy.ndimage import uniform_filter1d
@@ -115,13 +126,18 @@ class AdaptiveInverseFRF(UpdateLaw):
         Past tests in the Anderson acceleration (0: none; default 5).
     window_s : float or None
         Length of the windows γ is fitted over [s] (default 4; None: one γ for the record).
+    blocked : bool or None
+        Use the blocked form for long records (None, default: when the padded record's FFT would be
+        longer than ``4 * block_fft``; True/False force it).
+    block_fft : int or None
+        Grid of the blocked form (None: ``max(2**15, 4 * taps)`` rounded to a fast FFT length).
     """
 
     name = "adaptive-frf"
 
     def __init__(self, step: float = 1.0, epsilon: float = 1e-6, band_hz="model", taper_fraction: float = 0.1,
                  update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1, depth: int = 5,
-                 window_s: float | None = 4.0):
+                 window_s: float | None = 4.0, blocked: bool | None = None, block_fft: int | None = None):
         super().__init__()
         self.step = check_step(step, self.name)
         for name, value, ok in (("epsilon", epsilon, epsilon > 0), ("taper_fraction", taper_fraction,
@@ -142,11 +158,26 @@ class AdaptiveInverseFRF(UpdateLaw):
         if window_s is not None and not (np.isfinite(window_s) and window_s > 0):
             raise DfidConfigError(f"adaptive-frf: window_s must be > 0 or None, got {window_s!r}", field="window_s")
         self.depth, self.window_s = int(depth), None if window_s is None else float(window_s)
+        if blocked not in (None, True, False):
+            raise DfidConfigError(f"adaptive-frf: blocked must be True, False or None, got {blocked!r}",
+                                  field="blocked")
+        if block_fft is not None and (isinstance(block_fft, bool) or not isinstance(block_fft, (int, np.integer))
+                                      or block_fft < 64):
+            raise DfidConfigError(f"adaptive-frf: block_fft must be an integer >= 64 or None, got {block_fft!r}",
+                                  field="block_fft")
+        self.blocked, self.block_fft = blocked, None if block_fft is None else int(block_fft)
 
     def _setup(self, model, target):
         k = target.shape[0]
         q = model.taps.shape[0]
-        self.n_fft = sfft.next_fast_len(2 * k + 2 * q, real=True)
+        n_exact = sfft.next_fast_len(2 * k + 2 * q, real=True)
+        n_block = self.block_fft or sfft.next_fast_len(max(2 ** 15, 4 * q), real=True)
+        n_block += n_block % 2                                                  # even: lags -n/2 .. n/2-1
+        if n_block < 2 * q:
+            raise DfidConfigError(f"adaptive-frf: block_fft = {n_block} is shorter than twice the model's "
+                                  f"{q} taps", field="block_fft")
+        self.is_blocked = n_exact > 4 * n_block if self.blocked is None else self.blocked
+        self.n_fft = n_block if self.is_blocked else n_exact
         self.h = np.fft.rfft(model.taps, n=self.n_fft, axis=0)                  # (F, P, M)
         f = np.fft.rfftfreq(self.n_fft, model.step_size)
         band = InverseFRF.model_band(model) if self.band_hz == "model" else self.band_hz
@@ -160,10 +191,15 @@ class AdaptiveInverseFRF(UpdateLaw):
             fade[:n_edge], fade[k - n_edge:] = ramp, ramp[::-1]
         self.fade = fade[:, None]
         n_win = 1 if self.window_s is None else max(1, int(round(2 * k * model.step_size / self.window_s)) - 1)
-        self.windows = _hann_partition(k, n_win)                                # Σ_w = 1 at every row
-        self.history = []                                                      # (drive, error) of recent tests
+        windows = _hann_partition(k, n_win)                                     # Σ_w = 1 at every row
+        self._win_start = np.array([i0 for i0, _ in windows], dtype=np.int64)
+        self._win_len = np.array([phi.size for _, phi in windows], dtype=np.int64)
+        self._win_offset = np.concatenate([[0], np.cumsum(self._win_len)]).astype(np.int64)
+        self._win_phi = np.concatenate([phi for _, phi in windows])
+        self._past_u = self._past_e = None                                      # ring buffers of past tests
+        self._slots = []                                                        # their slots, oldest first
         self.target = target
-        self.previous = None                                                   # (U, Y) spectra of the last test
+        self.previous = None          # (U, Y) spectra of the last test; blocked: its (drive, error), float32
         self.updates = 0
         self.h0 = self.h.copy()
         self.syu = np.zeros_like(self.h)                                        # Σ ΔY ΔUᴴ (F, P, M)
@@ -171,7 +207,7 @@ class AdaptiveInverseFRF(UpdateLaw):
 
     def reset_memory(self):
         self.previous = None
-        self.history = []
+        self._slots = []
 
     def _secant(self, du, dy):
         """Broyden update of Ĥ from the spectra of the last drive and response changes."""
@@ -192,15 +228,7 @@ class AdaptiveInverseFRF(UpdateLaw):
         """Ĥ = (Σ ΔY ΔUᴴ + λ Ĥ₀)(Σ ΔU ΔUᴴ + λ I)⁻¹ over every pair so far, smoothed over frequency."""
         self.syu += self._smooth(dy[:, :, None] * np.conj(du)[:, None, :])
         self.suu += self._smooth(du[:, :, None] * np.conj(du)[:, None, :])
-        power = np.real(np.trace(self.suu, axis1=1, axis2=2))
-        lam = (1e-3 * power.max() if power.max() > 0 else 1.0)
-        eye = np.eye(self.h.shape[2])[None]
-        rhs = self.syu + lam * self.h0                                          # (F, P, M)
-        fit = np.swapaxes(np.linalg.solve(np.swapaxes(self.suu + lam * eye, 1, 2).conj(),
-                                          np.swapaxes(rhs, 1, 2).conj()), 1, 2).conj()
-        w = self.weight[:, None, None]
-        self.h = w * fit + (1 - w) * self.h0
-        self.updates += 1
+        self._solve_lsq()
 
     def _inverse_step(self, e_f):
         hh = np.conj(np.swapaxes(self.h, 1, 2))                                 # (F, M, P)
@@ -218,27 +246,34 @@ class AdaptiveInverseFRF(UpdateLaw):
         return self.step * np.fft.irfft(du_f, n=self.n_fft, axis=0)[:k] * self.fade
 
     def _anderson(self, drive, error):
-        """(u*, e*): the drive and error extrapolated from the recent tests, γ fitted per window."""
-        self.history = (self.history + [(drive.copy(), error.copy())])[-(self.depth + 1):]
-        if len(self.history) < 2:
-            return drive, error
-        past = self.history[:-1]
-        m = len(past)
-        gamma = np.zeros((error.shape[0], m))
-        for i0, phi in self.windows:                    # one window's slice at a time: no (K, ., m) array
-            i1 = i0 + phi.size
-            de = np.stack([error[i0:i1] - e[i0:i1] for _, e in past], -1)    # (L, P, m)
-            a = np.einsum("k,kpi,kpj->ij", phi, de, de)
-            g = np.linalg.solve(a + (1e-6 * np.trace(a) + 1e-300) * np.eye(m),
-                                np.einsum("k,kpi,kp->i", phi, de, error[i0:i1]))
-            gamma[i0:i1] += phi[:, None] * g[None, :]
-        u_star, e_star = drive.copy(), error.copy()
-        for i, (u, e) in enumerate(past):
-            u_star -= gamma[:, i:i + 1] * (drive - u)
-            e_star -= gamma[:, i:i + 1] * (error - e)
+        """(u*, e*): the drive and error extrapolated from the recent tests, γ fitted per window.
+
+        The past tests live in ring buffers (depth, K, ·) — float32 in the blocked form — and the
+        per-window normal equations and the extrapolation are compiled loops over them (no
+        temporary of the record's size per past test)."""
+        if self._past_u is None:
+            dtype = np.float32 if self.is_blocked else np.float64
+            self._past_u = np.empty((self.depth,) + drive.shape, dtype=dtype)
+            self._past_e = np.empty((self.depth,) + error.shape, dtype=dtype)
+        order = np.asarray(self._slots, dtype=np.int64)                         # oldest first
+        if order.size:
+            a, b = _anderson_normal(error, self._past_e, order, self._win_start, self._win_len, self._win_phi,
+                                    self._win_offset)
+            reg = (1e-6 * np.trace(a, axis1=1, axis2=2) + 1e-300)[:, None, None] * np.eye(order.size)[None]
+            gamma = np.linalg.solve(a + reg, b[:, :, None])[:, :, 0]             # (W, m)
+            u_star, e_star = _anderson_extrapolate(drive, error, self._past_u, self._past_e, order, gamma,
+                                                   self._win_start, self._win_len, self._win_phi, self._win_offset)
+        else:
+            u_star, e_star = drive, error
+        slot = len(self._slots) if len(self._slots) < self.depth else self._slots.pop(0)
+        self._past_u[slot] = drive
+        self._past_e[slot] = error
+        self._slots.append(slot)
         return u_star, e_star
 
     def correction(self, drive, error):
+        if self.is_blocked:
+            return self._blocked_correction(drive, error)
         response = self.target - error
         u_f = np.fft.rfft(drive, n=self.n_fft, axis=0)
         y_f = np.fft.rfft(response, n=self.n_fft, axis=0)
@@ -251,9 +286,179 @@ class AdaptiveInverseFRF(UpdateLaw):
         u_star, e_star = self._anderson(drive, error)
         return u_star - drive + self._step_for(e_star)
 
+    # ----------------------------------------------------------------------- blocked form (long records)
+
+    def _blocked_correction(self, drive, error):
+        if self.update != "none" and self.previous is not None:
+            du = drive - self.previous[0]
+            dy = self.previous[1] - error                                       # Δy = Δ(target − e) = −Δe
+            syu, suu = _welch_sums(du, dy, self.n_fft)
+            del du, dy
+            syu, suu = self._smooth(syu), self._smooth(suu)
+            if self.update == "lsq":
+                self.syu += syu
+                self.suu += suu
+                self._solve_lsq()
+            else:                                                               # Broyden from the last pair
+                num = syu - self.h @ suu
+                den = np.real(np.trace(suu, axis1=1, axis2=2))
+                delta = 1e-6 * den.max() if den.max() > 0 else 1.0
+                self.h = self.h + self.weight[:, None, None] * num / (den + delta)[:, None, None]
+                self.updates += 1
+        if self.depth == 0:
+            self.previous = (drive.astype(np.float32), error.astype(np.float32))
+            return self._blocked_step(error)
+        u_star, e_star = self._anderson(drive, error)
+        self.previous = (self._past_u[self._slots[-1]], self._past_e[self._slots[-1]])   # views: this test
+        return u_star - drive + self._blocked_step(e_star)
+
+    def _solve_lsq(self):
+        power = np.real(np.trace(self.suu, axis1=1, axis2=2))
+        lam = (1e-3 * power.max() if power.max() > 0 else 1.0)
+        eye = np.eye(self.h.shape[2])[None]
+        rhs = self.syu + lam * self.h0
+        fit = np.swapaxes(np.linalg.solve(np.swapaxes(self.suu + lam * eye, 1, 2).conj(),
+                                          np.swapaxes(rhs, 1, 2).conj()), 1, 2).conj()
+        w = self.weight[:, None, None]
+        self.h = w * fit + (1 - w) * self.h0
+        self.updates += 1
+
+    def _inverse_bank(self):
+        """G = W (ĤᴴĤ + ε σ²I)⁻¹ Ĥᴴ on the block grid, (F, M, P)."""
+        if self.h.shape[1:] == (1, 1):
+            g2 = np.abs(self.h[:, 0, 0]) ** 2
+            return (np.conj(self.h[:, 0, 0]) / (g2 + self.epsilon * g2.max()) * self.weight)[:, None, None]
+        sig = largest_singular_value(self.h, 4096)
+        eye = np.eye(self.h.shape[2])[None]
+        hh = np.conj(np.swapaxes(self.h, 1, 2))
+        return np.linalg.solve(hh @ self.h + self.epsilon * sig ** 2 * eye, hh) * self.weight[:, None, None]
+
+    def _blocked_step(self, error):
+        """β L(e) as a two-sided FIR of ``n_fft`` taps (lags −n/2 … n/2 − 1), applied by overlap-add."""
+        du = _overlap_add(self._inverse_bank(), error, self.n_fft)
+        du *= self.step * self.fade
+        return du
+
     def describe(self):
         return {**super().describe(), "epsilon": self.epsilon,
                 "band_used_hz": None if self.band_used_hz is None else [float(b) for b in self.band_used_hz],
                 "update": self.update, "smooth_hz": self.smooth_hz, "edge_s": self.edge_s, "depth": self.depth,
-                "window_s": self.window_s,
+                "window_s": self.window_s, "form": "blocked" if getattr(self, "is_blocked", False) else "exact",
+                "fft_points": int(getattr(self, "n_fft", 0)),
                 "secant_updates": int(getattr(self, "updates", 0))}
+
+
+def _welch_sums(du, dy, n):
+    """Σ_s Y_s U_sᴴ (F, P, M) and Σ_s U_s U_sᴴ (F, M, M) over Hann segments of ``n`` rows, 50 % overlap
+    (the last segment ends at the record's end; a record shorter than ``n`` is one zero-padded segment)."""
+    k = du.shape[0]
+    hop = n // 2
+    starts = list(range(0, max(k - n, 0) + 1, hop))
+    if k > n and starts[-1] != k - n:
+        starts.append(k - n)
+    win = np.hanning(n + 1)[:-1][:, None]                                       # periodic Hann
+    f = n // 2 + 1
+    syu = np.zeros((f, dy.shape[1], du.shape[1]), dtype=complex)
+    suu = np.zeros((f, du.shape[1], du.shape[1]), dtype=complex)
+    chunk_n = 8                                                                 # ≤ 8 segments in memory
+    for c in range(0, len(starts), chunk_n):
+        chunk = starts[c:c + chunk_n]
+        u = np.zeros((n, du.shape[1], len(chunk)))
+        y = np.zeros((n, dy.shape[1], len(chunk)))
+        for i, s0 in enumerate(chunk):
+            w = _window(win, k - s0)
+            rows = w.shape[0]
+            np.multiply(w, du[s0:s0 + rows], out=u[:rows, :, i])
+            np.multiply(w, dy[s0:s0 + rows], out=y[:rows, :, i])
+        u = sfft.rfft(u, axis=0, workers=-1)                                    # (F, M, S)
+        y = sfft.rfft(y, axis=0, workers=-1)                                    # (F, P, S)
+        uh = np.conj(np.swapaxes(u, 1, 2))                                      # (F, S, M)
+        syu += y @ uh
+        suu += u @ uh
+    return syu, suu
+
+
+def _window(win, rows):
+    """The segment's Hann window: ``win`` for a whole segment, a Hann of the record for a shorter one."""
+    return win if rows >= win.shape[0] else np.hanning(rows + 1)[:-1][:, None]
+
+
+def _overlap_add(bank, e, n):
+    """Σ_l g[l] e[t − l] for the two-sided FIR g of the bank (F = n/2 + 1, M, P) on an ``n``-point grid,
+    lags −n/2 … n/2 − 1, over a record e (K, P): overlap-add with FFTs of about 4n points, block by block."""
+    k, p_n = e.shape
+    m_n = bank.shape[1]
+    half = n // 2
+    g = np.roll(sfft.irfft(bank, n=n, axis=0, workers=-1), half, axis=0)                   # causal: lag l at row l + n/2
+    n_s = sfft.next_fast_len(4 * n, real=True)                                # blocks of n_s − n + 1 rows
+    bank_s = sfft.rfft(g, n=n_s, axis=0, workers=-1)                                        # (F_s, M, P)
+    del g
+    block = n_s - n + 1
+    out = np.zeros((k, m_n))
+    for b0 in range(0, k, block):
+        seg = e[b0:b0 + block]
+        e_f = sfft.rfft(seg, n=n_s, axis=0, workers=-1)                                     # (F_s, P)
+        if m_n == p_n == 1:
+            y = sfft.irfft(bank_s[:, 0, 0] * e_f[:, 0], n=n_s)[:, None]
+        else:
+            y = sfft.irfft(np.einsum("fmp,fp->fm", bank_s, e_f), n=n_s, axis=0, workers=-1)  # (n_s, M)
+        length = seg.shape[0] + n - 1                                           # the linear convolution's support
+        t0 = b0 - half                                                          # output row of y[0]
+        a, b = max(t0, 0), min(t0 + length, k)
+        if b > a:
+            out[a:b] += y[a - t0:b - t0]
+    return out
+
+
+@numba.njit(cache=True, parallel=True)
+def _anderson_normal(err, past_e, order, start, length, phi, offset):
+    """Per window w: A_ij = Σ_k φ_w(k) Σ_p Δe_i Δe_j and b_i = Σ_k φ_w(k) Σ_p Δe_i e, Δe_i = e − e_(order[i])."""
+    n_w, m, p_n = start.size, order.size, err.shape[1]
+    a = np.zeros((n_w, m, m))
+    b = np.zeros((n_w, m))
+    for w in numba.prange(n_w):
+        de = np.empty(m)
+        for r in range(length[w]):
+            k = start[w] + r
+            ph = phi[offset[w] + r]
+            for p in range(p_n):
+                e = err[k, p]
+                for i in range(m):
+                    de[i] = e - past_e[order[i], k, p]
+                for i in range(m):
+                    b[w, i] += ph * de[i] * e
+                    for j in range(i + 1):
+                        a[w, i, j] += ph * de[i] * de[j]
+        for i in range(m):
+            for j in range(i):
+                a[w, j, i] = a[w, i, j]
+    return a, b
+
+
+@numba.njit(cache=True, parallel=True)
+def _anderson_extrapolate(drive, err, past_u, past_e, order, gamma, start, length, phi, offset):
+    """u* = u − Σ_w φ_w Σ_i γ_wi (u − u_i), e* likewise (Σ_w φ_w = 1 at every row). Windows overlap only
+    their neighbours, so the even and then the odd ones are done in parallel without a race."""
+    u_star = drive.copy()
+    e_star = err.copy()
+    m = order.size
+    n_half = (start.size + 1) // 2
+    for parity in range(2):
+        for h in numba.prange(n_half):
+            w = 2 * h + parity
+            if w >= start.size:
+                continue
+            for r in range(length[w]):
+                k = start[w] + r
+                ph = phi[offset[w] + r]
+                for c in range(drive.shape[1]):
+                    acc = 0.0
+                    for i in range(m):
+                        acc += gamma[w, i] * (drive[k, c] - past_u[order[i], k, c])
+                    u_star[k, c] -= ph * acc
+                for c in range(err.shape[1]):
+                    acc = 0.0
+                    for i in range(m):
+                        acc += gamma[w, i] * (err[k, c] - past_e[order[i], k, c])
+                    e_star[k, c] -= ph * acc
+    return u_star, e_star

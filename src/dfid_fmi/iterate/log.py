@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numba
 import numpy as np
 
 __all__ = ["IterationLog", "INITIAL", "ROLLBACK", "STEP_HALVED", "STALLED", "UNREACHABLE", "STOP_EVENTS", "RESPONSE_LIMIT", "PREDICTED_LIMIT",
@@ -32,6 +33,50 @@ def _db(num, den) -> float:
     if den <= 0:
         return float("nan")
     return 10.0 * np.log10(num / den) if num > 0 else float("-inf")
+
+
+
+@numba.njit(cache=True, parallel=True)
+def _output_stats(response, error, target_mean):
+    """Per column of (K, P) records, in one pass each (no temporaries): max |e|, and the TRAC sums of the
+    dynamic parts Σ d̃ỹ, Σ d̃², Σ ỹ² (d = response + error, means removed; the sums are taken about the
+    target's mean, so a large offset cancels before squaring)."""
+    k, p_n = response.shape
+    out = np.zeros((p_n, 4))
+    for j in numba.prange(p_n):
+        sy, sd, emax = 0.0, 0.0, 0.0
+        for i in range(k):
+            y = response[i, j] - target_mean[j]
+            sy += y
+            sd += y + error[i, j]
+            ae = abs(error[i, j])
+            if ae > emax:
+                emax = ae
+        my, md = sy / k, sd / k
+        sdy, sdd, syy = 0.0, 0.0, 0.0
+        for i in range(k):
+            y = response[i, j] - target_mean[j] - my
+            d = response[i, j] + error[i, j] - target_mean[j] - md
+            sdy += d * y
+            sdd += d * d
+            syy += y * y
+        out[j, 0], out[j, 1], out[j, 2], out[j, 3] = emax, sdy, sdd, syy
+    return out
+
+
+@numba.njit(cache=True, parallel=True)
+def _rms_peak(x):
+    """(RMS, max |x|) of every column of (K, M), one pass each."""
+    k, m_n = x.shape
+    out = np.zeros((m_n, 2))
+    for j in numba.prange(m_n):
+        s, peak = 0.0, 0.0
+        for i in range(k):
+            s += x[i, j] * x[i, j]
+            if abs(x[i, j]) > peak:
+                peak = abs(x[i, j])
+        out[j, 0], out[j, 1] = np.sqrt(s / max(k, 1)), peak
+    return out
 
 
 class IterationLog:
@@ -81,10 +126,9 @@ class IterationLog:
         dyn2 = np.sum((target - target.mean(axis=0)) ** 2, axis=0)   # without keeping a (K, P) copy
         self.dyn2 = dyn2 if np.any(dyn2 > 0) else self.d2
         if self.damage_exponent is not None:
-            from ..metrics import pseudo_damage
+            from ..metrics import pseudo_damage_columns
 
-            self.target_damage = np.array([pseudo_damage(target[:, j], self.damage_exponent)
-                                           for j in range(target.shape[1])])
+            self.target_damage = pseudo_damage_columns(target, self.damage_exponent)
         mean = target.mean(axis=0)
         self.target_peak = np.max(np.abs(target - mean), axis=0)
         self.target_mean = mean
@@ -117,28 +161,29 @@ class IterationLog:
         return row
 
     def _output_columns(self, response, error, e2) -> dict:
+        from ..metrics import pseudo_damage_columns
+
         cols = {}
         multi = len(self.outputs) > 1
+        stats = _output_stats(np.asarray(response, dtype=np.float64), np.asarray(error, dtype=np.float64),
+                              np.asarray(self.target_mean, dtype=np.float64))
+        damage = (pseudo_damage_columns(response, self.damage_exponent) if self.damage_exponent is not None
+                  else None)
         for j, name in enumerate(self.outputs):
             if multi:
                 cols[f"nee_db[{name}]"] = _db(float(e2[j]), float(self.d2[j]))
                 cols[f"nee_dyn_db[{name}]"] = _db(float(e2[j]), float(self.dyn2[j]))
-            cols[f"max_abs_error[{name}]"] = float(np.max(np.abs(error[:, j])))
-            cols[f"rms_error[{name}]"] = float(np.sqrt(np.mean(error[:, j] ** 2)))
+            cols[f"max_abs_error[{name}]"] = float(stats[j, 0])
+            cols[f"rms_error[{name}]"] = float(np.sqrt(e2[j] / response.shape[0]))
             cols[f"rms_error_pct[{name}]"] = (100.0 * float(np.sqrt(e2[j] / self.dyn2[j])) if self.dyn2[j] > 0
                                               else float("nan"))
             cols[f"peak_error_pct[{name}]"] = (100.0 * cols[f"max_abs_error[{name}]"] / self.target_peak[j]
                                                if self.target_peak[j] > 0 else float("nan"))
-            y = response[:, j] - response[:, j].mean()
-            d = (response[:, j] + error[:, j]) - self.target_mean[j]
-            den = float(np.dot(d, d) * np.dot(y, y))
-            cols[f"trac[{name}]"] = float(np.dot(d, y) ** 2 / den) if den > 0 else float("nan")
-            if self.damage_exponent is not None:
-                from ..metrics import pseudo_damage
-
+            den = float(stats[j, 2] * stats[j, 3])
+            cols[f"trac[{name}]"] = float(stats[j, 1] ** 2 / den) if den > 0 else float("nan")
+            if damage is not None:
                 ref = self.target_damage[j]
-                cols[f"damage_ratio[{name}]"] = (pseudo_damage(response[:, j], self.damage_exponent) / ref
-                                                 if ref > 0 else float("nan"))
+                cols[f"damage_ratio[{name}]"] = float(damage[j] / ref) if ref > 0 else float("nan")
         if self.fs is not None:
             from ..metrics import band_psd, worst_band_db
 
@@ -158,9 +203,10 @@ class IterationLog:
 
     def _input_columns(self, drive, clip_info) -> dict:
         cols = {}
+        rms_peak = _rms_peak(np.asarray(drive, dtype=np.float64))
         for j, name in enumerate(self.inputs):
-            cols[f"drive_rms[{name}]"] = float(np.sqrt(np.mean(drive[:, j] ** 2)))
-            cols[f"drive_peak[{name}]"] = float(np.max(np.abs(drive[:, j])))
+            cols[f"drive_rms[{name}]"] = float(rms_peak[j, 0])
+            cols[f"drive_peak[{name}]"] = float(rms_peak[j, 1])
             if clip_info is not None:
                 cols[f"clipped[{name}]"] = float(clip_info[0][j])     # fraction of samples the limits changed
                 cols[f"clip_rms[{name}]"] = float(clip_info[1][j])    # RMS of the change (input units)
