@@ -40,3 +40,40 @@ def test_level_check_is_relative_to_the_declared_scale():
         check_excitation_level(rig, 1e-13, 0.01)
     with pytest.raises(ExcitationError):
         check_excitation_level(rig, float("nan"), 0.01)
+
+
+class _Counting:
+    """Counts the samples a rig plays (the identification's rig time)."""
+
+    def __init__(self, rig):
+        self.rig, self.samples = rig, 0
+
+    def __getattr__(self, name):
+        return getattr(self.rig, name)
+
+    def play(self, drive):
+        self.samples += np.asarray(drive).shape[0]
+        return self.rig.play(drive)
+
+
+def _chain(n):
+    """n masses in a chain, lightly damped (ζ ≈ 0.03), forces in, positions out."""
+    k = 4e4 * (2 * np.eye(n) - np.eye(n, k=1) - np.eye(n, k=-1)) + 4e4 * np.eye(n)
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-k / 100.0, -0.03 * 2 * np.sqrt(k.diagonal().max() / 100.0) * np.eye(n)]])
+    b = np.vstack([np.zeros((n, n)), np.eye(n) / 100.0])
+    c = np.hstack([np.eye(n), np.zeros((n, n))])
+    return PythonRig(linear_plant(a, b, c, inputs=[f"F{i}" for i in range(n)], outputs=[f"x{i}" for i in range(n)]))
+
+
+def test_mimo_identification_keeps_four_samples_per_unknown_within_the_budget(capsys):
+    """With M inputs the least-squares FIR has M·Q unknowns per output: Q is capped at a quarter of the
+    excitation's samples over M (and said), and the probe, excitation and validation fit in 60 s."""
+    rig = _Counting(_chain(4))
+    k = 6000
+    t = np.arange(k) * 1e-3
+    target = 0.002 * np.sin(2 * np.pi * np.outer(t, [1.0, 1.3, 1.7, 2.1])) * np.sin(np.pi * t / t[-1])[:, None] ** 2
+    model = model_for_target(rig, target, progress=False)
+    samples = int(round(model.info["duration_s"] / 1e-3))
+    assert 4 * model.n_taps * 4 <= samples + 4 * 4            # M·Q <= samples / 4
+    assert rig.samples * 1e-3 <= 60.0 + 1e-9
+    assert "support an FIR" in capsys.readouterr().err          # the cap is said

@@ -51,7 +51,8 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
 
     * band: :func:`target_band_hz` of the target;
     * FIR length: from a numeric pulse response, where it has decayed to 1e-4 of its peak (up to
-      a quarter of the excitation; a cap is said, never silent);
+      a quarter of the excitation's samples over the number of inputs, so the least-squares fit
+      has four samples per unknown; a cap is said, never silent);
     * level: the RMS that makes the (linearized) rig's response RMS equal the target's dynamic
       RMS, lowered by halves if the rig fails;
     * rig time: probe, excitation and a fresh validation excitation (a quarter of the
@@ -69,10 +70,18 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     pulse = _probe_pulse(rig, target.shape[0])
     h = rig.step_size
     q = n_taps or _memory_taps(pulse.taps)
+    m_n = len(rig.inputs)
+
+    def _cap(seconds):               # least squares: unknowns per output (M·q) at most a quarter of the samples
+        return max(64, int(seconds / h) // (4 * m_n))
+
     if duration_s is None:
-        probe_s = 3 * pulse.n_taps * h * len(rig.inputs)
-        duration_s = max(10.0, (budget_s - probe_s - 2 * q * h) / 1.25)
-    cap = max(64, int(duration_s / h) // 4)
+        probe_s = (1 + 2 * m_n) * pulse.n_taps * h                  # numeric_linearization: rest + ± per input
+        q_fit = q
+        for _ in range(3):          # the FIR's tails are rig time too: shorter taps leave more excitation
+            duration_s = max(10.0, (budget_s - probe_s - 2 * q_fit * h) / 1.25)
+            q_fit = min(q, _cap(duration_s))
+    cap = _cap(duration_s)
     if q > cap:
         print(f"identify: the pulse response lasts {q * h:.3g} s but {duration_s:g} s of excitation support an FIR "
               f"of {cap * h:.3g} s at most: using {cap} taps (the model misses the tail; a longer duration_s helps)",

@@ -310,7 +310,11 @@ class AdaptiveInverseFRF(UpdateLaw):
             return self._blocked_step(error)
         u_star, e_star = self._anderson(drive, error)
         self.previous = (self._past_u[self._slots[-1]], self._past_e[self._slots[-1]])   # views: this test
-        return u_star - drive + self._blocked_step(e_star)
+        if u_star is drive:                                                     # no past test yet
+            return self._blocked_step(error)
+        u_star -= drive                                                         # in place: rig-sized arrays
+        u_star += self._blocked_step(e_star)
+        return u_star
 
     def _solve_lsq(self):
         power = np.real(np.trace(self.suu, axis1=1, axis2=2))

@@ -375,7 +375,9 @@ class _Run:
         self.step_used = self.law.effective_step
         scale = self.law.scale
         if self.mask is None:
-            drive = self.drive + scale * delta
+            drive = np.multiply(delta, scale)          # one new array (rig-sized records: no temporaries)
+            drive += self.drive
+            del delta
         else:
             drive = np.where(self.mask > 0, self.drive + scale * (self.mask * delta), self.drive)
         drive, clip_info = self.project(drive)
