@@ -60,6 +60,9 @@ BUNDLED_MODELS: dict[str, dict[int, _FmuRecipe]] = {
     "halfcar": {
         2: _FmuRecipe("halfcar", "HalfCar", "modelDescription.xml", ("model.c", "api.c"), 2),
     },
+    "fullcar": {
+        2: _FmuRecipe("fullcar", "FullCar", "modelDescription.xml", ("model.c", "api.c"), 2),
+    },
     # Conformance plants: each exercises one thing an FMU player has to get right.
     # The suspension again, as model exchange only (the importer integrates y, v).
     "suspension-me": {

@@ -329,7 +329,7 @@ def _cmd_report(args) -> int:
 
 
 def _add_plant_options(p, output_help: str, required: bool = True):
-    p.add_argument("--fmu", required=required, help="FMU path, or a bundled model name (suspension, halfcar)")
+    p.add_argument("--fmu", required=required, help="FMU path, or a bundled model name (suspension, halfcar, fullcar)")
     p.add_argument("--input", action="append", help="input variable, repeatable (default: the FMU's inputs)")
     p.add_argument("--output", action="append", help=f"output variable, repeatable (default: {output_help})")
     p.add_argument("--start", action="append", metavar="NAME=VALUE", help="parameter start value, repeatable")

@@ -108,7 +108,7 @@ class PlantSpec:
     Parameters
     ----------
     fmu : str
-        FMU path (relative to ``base_dir``) or a bundled model name (``suspension``, ``halfcar``).
+        FMU path (relative to ``base_dir``) or a bundled model name (``suspension``, ``halfcar``, ``fullcar``).
     inputs, outputs : sequence of str, optional
         Channels (default: every real input / output the FMU declares; for ``dfid run`` the
         outputs default to the target file's columns).
