@@ -26,6 +26,10 @@ Every case runs in a fresh (spawned) process and is timed separately:
   channel, TRAC, rainflow pseudo-damage ratio, third-octave PSD error), plus the shock response
   spectrum the log adds when ``srs_damping`` is set; and the process's peak resident memory
   (``ru_maxrss``). "iteration" = play + second correction + log row.
+* per (plant, size, record length) and law of ``--loop-laws`` (default adaptive-frf): the whole
+  loop, `run_dfid` for ``--loop-tests`` tests, as `dfid run` iterates (best-drive copies,
+  rollback state and log included): "iteration" = the largest per-test wall time after the first
+  (play + log row + the correction that follows), and the process's peak memory.
 
 A case whose process passes ``--timeout`` seconds or ``--max-rss-gb`` resident memory is stopped
 and reported as skipped (with what was predicted or seen). Prints one Markdown table.
@@ -239,6 +243,29 @@ def _law_case(plant, n, seconds, law_name, taps, q):
     q.put(r)
 
 
+def _loop_case(plant, n, seconds, law_name, taps, tests, q):
+    """The whole loop: `run_dfid` with the law for ``tests`` tests (threshold unreachable), as `dfid run`
+    iterates; a row's ``wall_s`` is its play + log row + the correction after it (one complete
+    iteration), so the steady state is the largest ``wall_s`` after the law's memory filled."""
+    from dfid_fmi.identify import LinearModel, numeric_linearization
+    from dfid_fmi.iterate import run_dfid
+
+    rig = _rig(plant, n)
+    lin = numeric_linearization(rig, n_taps=taps, amplitude=1.0)
+    model = LinearModel(taps=lin.taps, step_size=H, inputs=rig.inputs, outputs=rig.outputs,
+                        operating_point=lin.operating_point, info={"band_hz": list(BAND_HZ)})
+    del lin
+    target = _target(n, seconds)
+    law = _law(law_name)
+    t0 = time.perf_counter()
+    res = run_dfid(rig, target, law, model=model, max_iter=tests, threshold_db=-300.0, progress=False)
+    total = time.perf_counter() - t0
+    wall = res.log["wall_s"].to_numpy()
+    q.put(dict(kind="loop", tests=tests, loop_s=total, iteration_s=float(np.max(wall[1:-1])),
+               iterations_s=[round(float(w), 2) for w in wall], nee_db=float(res.log["nee_dyn_db"].min()),
+               peak_rss_mb=_peak_mb(), form=law.describe().get("form", "")))
+
+
 def _rss_gb(pid):
     try:
         with open(f"/proc/{pid}/status") as fh:
@@ -296,6 +323,8 @@ def main(argv=None):
     ap.add_argument("--nperseg", type=int, default=16384)
     ap.add_argument("--timeout", type=float, default=180.0, help="stop a case after this many seconds")
     ap.add_argument("--max-rss-gb", type=float, default=18.0, help="stop a case above this resident memory")
+    ap.add_argument("--loop-laws", default="adaptive-frf", help="laws also timed in the whole loop (run_dfid)")
+    ap.add_argument("--loop-tests", type=int, default=7, help="tests of each loop case")
     ap.add_argument("--quick", action="store_true", help="8x8 linear only, 25 s, short identification")
     args = ap.parse_args(argv)
     if args.quick:
@@ -320,6 +349,12 @@ def main(argv=None):
                                  args.max_rss_gb)
                 rows.append(dict(plant=plant, n=n, record_s=seconds, law=law,
                                  note=note or f"NEE after {r['corrections']} updates {r['nee_db']:.1f} dB", **r))
+                print(rows[-1], flush=True)
+            for law in [s for s in args.loop_laws.split(",") if s]:
+                r, note = _spawn(ctx, _loop_case, (plant, n, seconds, law, args.taps, args.loop_tests),
+                                 args.timeout, args.max_rss_gb)
+                rows.append(dict(plant=plant, n=n, record_s=seconds, law=f"{law} (run_dfid, {args.loop_tests} tests)",
+                                 note=note or f"best NEE {r['nee_db']:.1f} dB; wall per test {r['iterations_s']}", **r))
                 print(rows[-1], flush=True)
     print()
     print("| plant | N×N | record s | law | identify s | set-up s | play s | correction s (1st / 2nd) "

@@ -69,41 +69,6 @@ def test_acceleration_options_are_checked():
 
 # --------------------------------------------------------------------------- blocked form (long records)
 
-def test_overlap_add_is_the_linear_convolution_with_the_two_sided_filter():
-    from dfid_fmi.iterate.adaptive_frf import _overlap_add
-
-    rng = np.random.default_rng(1)
-    n, k = 256, 3000                                 # many blocks, a partial last one
-    bank = np.fft.rfft(rng.standard_normal((n, 2, 3)), axis=0)            # (F, M=2, P=3)
-    g = np.fft.irfft(bank, n=n, axis=0)                                    # lag l at row l mod n
-    e = rng.standard_normal((k, 3))
-    got = _overlap_add(bank, e, n)
-    want = np.zeros((k, 2))
-    lags = np.r_[np.arange(n // 2), np.arange(-n // 2, 0)]
-    for m in range(2):
-        for p in range(3):
-            full = np.convolve(e[:, p], np.roll(g[:, m, p], n // 2))       # lag -n/2 at index 0
-            want[:, m] += full[n // 2:n // 2 + k]
-    assert lags.size == n
-    np.testing.assert_allclose(got, want, atol=1e-10 * np.abs(want).max())
-
-
-def test_welch_sums_recover_a_known_frf():
-    from dfid_fmi.iterate.adaptive_frf import _welch_sums
-    from scipy import signal
-
-    rng = np.random.default_rng(2)
-    du = rng.standard_normal((200_000, 1))
-    b, a = signal.butter(2, 0.1)
-    dy = signal.lfilter(b, a, du, axis=0)
-    n = 4096
-    syu, suu = _welch_sums(du, dy, n)
-    h_est = syu[:, 0, 0] / suu[:, 0, 0].real
-    _, h_true = signal.freqz(b, a, worN=n // 2 + 1, whole=False, include_nyquist=True)
-    band = slice(5, n // 8)                          # where the filter passes (the estimate's noise is relative)
-    assert np.max(np.abs(h_est[band] - h_true[band]) / np.abs(h_true[band])) < 0.02
-
-
 def test_long_records_use_the_blocked_form_with_grid_sized_arrays(model):
     k = 600_000                                       # 10 min at 1 kHz
     target = np.zeros((k, 1))

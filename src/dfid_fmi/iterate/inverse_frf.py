@@ -4,6 +4,10 @@
 the correction zeroed outside a band (half-cosine edges), and β per input channel. For one
 channel this is ``Ĥ* / (|Ĥ|² + ε) · E``. The record is zero-padded (K + 2Q, rounded up to a fast
 FFT length) so that the inverse's non-causal part does not wrap around the record.
+
+Long records (``blocked=None``: when that padded FFT would be more than four times the block
+grid of :func:`~._blocks.block_grid`) build the inverse on the block grid instead and apply it as a
+two-sided FIR by overlap-add (:mod:`._blocks`): no (record × inputs × outputs) array.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from scipy import fft as sfft
 from ..identify.excitation import check_band
 from ..identify.frf import band_taper
 from ..errors import DfidConfigError
+from ._blocks import block_grid, overlap_add
 from .base import UpdateLaw, check_step
 
 __all__ = ["InverseFRF", "largest_singular_value"]
@@ -46,12 +51,18 @@ class InverseFRF(UpdateLaw):
     block : int
         Frequencies processed at once while building the inverse (bounds the memory of long
         records; the result does not depend on it).
+    blocked : bool or None
+        Build the inverse on a block grid and apply it by overlap-add (None, default: when the
+        padded record's FFT would be longer than four block grids; True/False force it).
+    block_fft : int or None
+        Points of the block grid (None: ``max(2**15, 4 * taps)`` rounded to a fast length).
     """
 
     name = "inverse-frf"
 
     def __init__(self, step=1.0, epsilon: float = 1e-3, band_hz="model", taper_fraction: float = 0.25,
-                 regularization: str = "tikhonov", block: int = 65536):
+                 regularization: str = "tikhonov", block: int = 65536, blocked: bool | None = None,
+                 block_fft: int | None = None):
         super().__init__()
         self.beta = check_step(step, self.name, per_channel=True)
         self.step = float(self.beta.mean())
@@ -72,6 +83,13 @@ class InverseFRF(UpdateLaw):
         self.taper_fraction = float(taper_fraction)
         self.regularization = regularization
         self.block = int(block)
+        if blocked not in (None, True, False):
+            raise DfidConfigError(f"inverse-frf: blocked must be True, False or None, got {blocked!r}", field="blocked")
+        if block_fft is not None and (isinstance(block_fft, bool) or not isinstance(block_fft, (int, np.integer))
+                                      or block_fft < 64):
+            raise DfidConfigError(f"inverse-frf: block_fft must be an integer >= 64 or None, got {block_fft!r}",
+                                  field="block_fft")
+        self.blocked, self.block_fft = blocked, None if block_fft is None else int(block_fft)
 
     @staticmethod
     def model_band(model):
@@ -91,7 +109,13 @@ class InverseFRF(UpdateLaw):
                                   field="regularization")
         band = self.model_band(model) if self.band_hz == "model" else self.band_hz
         self.inverse = None   # release a previous inverse before building the next
-        self.n_fft = sfft.next_fast_len(k + 2 * q, real=True)
+        n_exact = sfft.next_fast_len(k + 2 * q, real=True)
+        n_block = block_grid(q, self.block_fft)
+        if n_block < 2 * q:
+            raise DfidConfigError(f"inverse-frf: block_fft = {n_block} is shorter than twice the model's {q} taps",
+                                  field="block_fft")
+        self.is_blocked = n_exact > 4 * n_block if self.blocked is None else self.blocked
+        self.n_fft = n_block if self.is_blocked else n_exact
         h = np.fft.rfft(model.taps, n=self.n_fft, axis=0)                      # (F, P, M)
         f = np.fft.rfftfreq(self.n_fft, model.step_size)
         if p_n == 1 and m_n == 1:
@@ -123,6 +147,10 @@ class InverseFRF(UpdateLaw):
         self.frequencies_hz = f
 
     def correction(self, drive, error):
+        if self.is_blocked:
+            du = overlap_add(self.inverse, error, self.n_fft)
+            du *= self.beta if self.beta.size > 1 else self.beta[0]
+            return du
         k = error.shape[0]
         e_f = np.fft.rfft(error, n=self.n_fft, axis=0)                          # (F, P)
         du_f = np.einsum("fmp,fp->fm", self.inverse, e_f)
@@ -134,4 +162,6 @@ class InverseFRF(UpdateLaw):
                 "band_hz": self.band_hz if self.band_hz in (None, "model") else list(self.band_hz),
                 "band_used_hz": None if getattr(self, "band_used_hz", None) is None else
                 [float(b) for b in self.band_used_hz],
-                "regularization": self.regularization}
+                "regularization": self.regularization,
+                "form": "blocked" if getattr(self, "is_blocked", False) else "exact",
+                "fft_points": int(getattr(self, "n_fft", 0))}
