@@ -235,13 +235,13 @@ def third_octave_bands(f_lo: float, f_hi: float) -> np.ndarray:
     return np.column_stack([fc * 10 ** (-0.05), fc, fc * 10 ** 0.05])
 
 
-def _spectrum(x, fs):
+def _spectrum(x, fs, mean=None):
     """(f, |X|²) of the mean-removed record: a periodogram of the whole record, no window, so band sums
     are the record's band energies exactly (Parseval); target and response are compared as given
     records, not as estimates of a random process."""
     from scipy import fft as sfft
 
-    spec = sfft.rfft(x - x.mean(axis=0), axis=0, workers=-1)
+    spec = sfft.rfft(x - (x.mean(axis=0) if mean is None else mean), axis=0, workers=-1)
     power = spec.real ** 2
     power += spec.imag ** 2
     return np.fft.rfftfreq(x.shape[0], 1.0 / fs), power
@@ -250,12 +250,15 @@ def _spectrum(x, fs):
 def band_psd(x, fs: float, bands) -> np.ndarray:
     """Energy of each column of ``x`` (mean removed) in each band [lower, upper): (B, P); NaN where a
     band holds no frequency bin of the record."""
-    f, p = _spectrum(_as2d(x), fs)
-    out = []
-    for lo, _, hi in bands:
-        i, j = np.searchsorted(f, lo, "left"), np.searchsorted(f, hi, "left")     # f is sorted: [lo, hi)
-        out.append(np.sum(p[i:j], axis=0) if j > i else np.full(p.shape[1], np.nan))
-    return np.array(out)
+    x = _as2d(x)
+    out = np.empty((len(bands), x.shape[1]))
+    mean = x.mean(axis=0)
+    for c in range(0, x.shape[1], 2):              # two channels at a time: rig-sized records, bounded memory
+        f, p = _spectrum(x[:, c:c + 2], fs, mean[c:c + 2])
+        for b, (lo, _, hi) in enumerate(bands):
+            i, j = np.searchsorted(f, lo, "left"), np.searchsorted(f, hi, "left")     # f is sorted: [lo, hi)
+            out[b, c:c + 2] = np.sum(p[i:j], axis=0) if j > i else np.nan
+    return out
 
 
 def psd_error_db(response, target, fs: float, bands=None, energy: float = 0.99):
