@@ -33,6 +33,7 @@ File format (see ``examples/campaign_paper.toml``)::
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -368,7 +369,29 @@ def _case_dir(out: Path, case: CaseSpec) -> Path:
 
 # --------------------------------------------------------------------------- worker tasks
 
-def _identify_task(spec, model_path: str) -> dict:
+@contextlib.contextmanager
+def _task_threads(threads: int | None):
+    """Numba's parallel loops inside a task use ``threads`` threads (None: ``OMP_NUM_THREADS`` when set,
+    as a Dask nanny sets it to 1 for its workers), not every core of the machine: the campaign's workers
+    already fill the cores, one case each, and numba sizes its pool from the machine, ignoring
+    ``OMP_NUM_THREADS``; N workers x N numba threads on N cores made every case slower."""
+    env = os.environ.get("OMP_NUM_THREADS", "")
+    if threads is None and env.isdigit() and int(env) >= 1:
+        threads = int(env)
+    if not threads:
+        yield
+        return
+    import numba
+
+    old = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(old)
+
+
+def _identify_task(spec, model_path: str, threads: int | None = None) -> dict:
     """Worker: identify the model of a plant (shared by the cases that use it), as ``dfid run`` would."""
     from .spec import identify_model, load_target, open_rig, with_noise
 
@@ -376,7 +399,7 @@ def _identify_task(spec, model_path: str) -> dict:
     if path.is_file():
         return {"model_path": model_path, "reused": True}
     t0 = time.perf_counter()
-    with open_rig(spec.plant) as rig:
+    with _task_threads(threads), open_rig(spec.plant) as rig:
         target = load_target(spec.target, rig)
         model = identify_model(spec.identification, with_noise(spec, rig, target), target, progress=False)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -396,7 +419,7 @@ def _failed(folder: Path, error: str, tb: str = "") -> dict:
     return summary
 
 
-def _case_task(spec, case_dir: str, model_path: str) -> dict:
+def _case_task(spec, case_dir: str, model_path: str, threads: int | None = None) -> dict:
     """Worker: run one case with :func:`~dfid_fmi.spec.execute` into its folder (summary.json last)."""
     from .identify import LinearModel
     from .spec import execute
@@ -406,8 +429,9 @@ def _case_task(spec, case_dir: str, model_path: str) -> dict:
     failed = summary.is_file() and json.loads(summary.read_text()).get("status") == "failed"
     resume = (folder / "run.json").is_file() and not failed      # continue from its last completed test
     try:
-        return execute(spec, case_dir, model=LinearModel.load(model_path), progress=False, resume=resume,
-                       overwrite=not resume).summary
+        with _task_threads(threads):
+            return execute(spec, case_dir, model=LinearModel.load(model_path), progress=False, resume=resume,
+                           overwrite=not resume).summary
     except Exception as exc:  # noqa: BLE001 - a failed case is recorded, the campaign goes on
         return _failed(Path(case_dir), f"{type(exc).__name__}: {exc}", traceback.format_exc())
 
@@ -475,13 +499,14 @@ def _say(progress: bool, campaign: Campaign, text: str) -> None:
         print(f"[campaign {campaign.name}] {text}", file=sys.stderr, flush=True)
 
 
-def _identify_models(executor, campaign, todo, out, progress) -> tuple[dict, dict]:
+def _identify_models(executor, campaign, todo, out, progress, threads=None) -> tuple[dict, dict]:
     """Phase 1: one identification task per distinct model the remaining cases need."""
     paths = {c.model_key: str((out / "models" / f"{c.model_key}.npz").resolve()) for c in todo}
     first = {}
     for c in todo:
         first.setdefault(c.model_key, c)
-    futs = {executor.submit(_identify_task, first[k].spec, p): k for k, p in paths.items() if not Path(p).is_file()}
+    futs = {executor.submit(_identify_task, first[k].spec, p, threads): k for k, p in paths.items()
+            if not Path(p).is_file()}
     if futs:
         _say(progress, campaign, f"identifying {len(futs)} model(s)")
     errors = {}
@@ -513,14 +538,14 @@ class _Progress:
              + (f" ({summary['error'][:200]})" if summary.get("error") else ""))
 
 
-def _run_cases(executor, campaign, todo, out, paths, model_errors, counter) -> None:
+def _run_cases(executor, campaign, todo, out, paths, model_errors, counter, threads=None) -> None:
     """Phase 2: the cases, results.csv rewritten after each."""
     futs = {}
     for c in todo:
         if c.model_key in model_errors:
             counter.case(c, _failed(_case_dir(out, c), model_errors[c.model_key]), 0)
             continue
-        futs[executor.submit(_case_task, c.spec, str(_case_dir(out, c).resolve()), paths[c.model_key])] = c
+        futs[executor.submit(_case_task, c.spec, str(_case_dir(out, c).resolve()), paths[c.model_key], threads)] = c
     pending = set(futs)
     while pending:
         finished, pending = wait(pending, timeout=5.0, return_when=FIRST_COMPLETED)
@@ -566,10 +591,12 @@ def run_campaign(path, out_dir, *, workers: int | None = None, scheduler: str | 
         return _write_results(campaign, out)
     n_workers = workers or os.cpu_count() or 1
     executor, client = _executor(n_workers, scheduler)
+    # numba threads per task: the local workers' share of the cores (Dask: its workers' OMP_NUM_THREADS)
+    threads = None if scheduler else max(1, (os.cpu_count() or 1) // n_workers)
     counter = _Progress(campaign, total, total - len(todo), n_workers, progress)
     try:
-        paths, model_errors = _identify_models(executor, campaign, todo, out, progress)
-        _run_cases(executor, campaign, todo, out, paths, model_errors, counter)
+        paths, model_errors = _identify_models(executor, campaign, todo, out, progress, threads)
+        _run_cases(executor, campaign, todo, out, paths, model_errors, counter, threads)
     finally:
         executor.shutdown(wait=True)
         if client is not None:
