@@ -22,9 +22,10 @@ def block_grid(n_taps: int, block_fft: int | None = None) -> int:
     return n + n % 2
 
 
-def welch_sums(du, dy, n):
+def welch_sums(du, dy, n, bins: int | None = None):
     """Σ_s Y_s U_sᴴ (F, P, M) and Σ_s U_s U_sᴴ (F, M, M) over Hann segments of ``n`` rows, 50 % overlap
-    (the last segment ends at the record's end; a record shorter than ``n`` is one zero-padded segment)."""
+    (the last segment ends at the record's end; a record shorter than ``n`` is one zero-padded segment).
+    With ``bins``, only the first ``bins`` frequencies are summed (the others are left zero)."""
     k = du.shape[0]
     hop = n // 2
     starts = list(range(0, max(k - n, 0) + 1, hop))
@@ -32,23 +33,24 @@ def welch_sums(du, dy, n):
         starts.append(k - n)
     win = np.hanning(n + 1)[:-1][:, None]                                       # periodic Hann
     f = n // 2 + 1
+    fb = f if bins is None else max(1, min(int(bins), f))
     syu = np.zeros((f, dy.shape[1], du.shape[1]), dtype=complex)
     suu = np.zeros((f, du.shape[1], du.shape[1]), dtype=complex)
     chunk_n = 8                                                                 # ≤ 8 segments in memory
     for c in range(0, len(starts), chunk_n):
         chunk = starts[c:c + chunk_n]
-        u = np.zeros((n, du.shape[1], len(chunk)))
-        y = np.zeros((n, dy.shape[1], len(chunk)))
+        u = np.zeros((len(chunk), n, du.shape[1]))                              # one contiguous block per segment
+        y = np.zeros((len(chunk), n, dy.shape[1]))
         for i, s0 in enumerate(chunk):
             w = window_for(win, k - s0)
             rows = w.shape[0]
-            np.multiply(w, du[s0:s0 + rows], out=u[:rows, :, i])
-            np.multiply(w, dy[s0:s0 + rows], out=y[:rows, :, i])
-        u = sfft.rfft(u, axis=0, workers=-1)                                    # (F, M, S)
-        y = sfft.rfft(y, axis=0, workers=-1)                                    # (F, P, S)
-        uh = np.conj(np.swapaxes(u, 1, 2))                                      # (F, S, M)
-        syu += y @ uh
-        suu += u @ uh
+            np.multiply(w, du[s0:s0 + rows], out=u[i, :rows])
+            np.multiply(w, dy[s0:s0 + rows], out=y[i, :rows])
+        u = np.ascontiguousarray(np.transpose(sfft.rfft(u, axis=1, workers=-1)[:, :fb], (1, 2, 0)))  # (fb, M, S)
+        y = np.ascontiguousarray(np.transpose(sfft.rfft(y, axis=1, workers=-1)[:, :fb], (1, 2, 0)))  # (fb, P, S)
+        uh = np.conj(np.swapaxes(u, 1, 2))                                      # (fb, S, M)
+        syu[:fb] += y @ uh
+        suu[:fb] += u @ uh
     return syu, suu
 
 

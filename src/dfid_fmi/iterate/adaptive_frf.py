@@ -184,6 +184,8 @@ class AdaptiveInverseFRF(UpdateLaw):
         self.weight = np.ones_like(f) if band is None else _inner_taper(f, band, self.taper_fraction)
         self.band_used_hz = band
         self.smooth_bins = max(1, int(round(self.smooth_hz * self.n_fft * model.step_size)))
+        inside = np.nonzero(self.weight > 0)[0]                       # blocked secant sums: the band + smoothing
+        self._secant_bins = int(inside[-1]) + 1 + 2 * self.smooth_bins if inside.size else 1
         n_edge = min(int(round(self.edge_s / model.step_size)), k // 4)
         fade = np.ones(k)
         if n_edge > 0:
@@ -290,9 +292,9 @@ class AdaptiveInverseFRF(UpdateLaw):
 
     def _blocked_correction(self, drive, error):
         if self.update != "none" and self.previous is not None:
-            du = drive - self.previous[0]
-            dy = self.previous[1] - error                                       # Δy = Δ(target − e) = −Δe
-            syu, suu = welch_sums(du, dy, self.n_fft)
+            du = np.subtract(drive, self.previous[0], dtype=np.float32)         # float32 like the stored tests
+            dy = np.subtract(self.previous[1], error, dtype=np.float32)         # Δy = Δ(target − e) = −Δe
+            syu, suu = welch_sums(du, dy, self.n_fft, bins=self._secant_bins)  # Ĥ = Ĥ₀ where the band weight is 0
             del du, dy
             syu, suu = self._smooth(syu), self._smooth(suu)
             if self.update == "lsq":

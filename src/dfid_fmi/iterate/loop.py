@@ -260,7 +260,7 @@ class _Run:
                      wall_s=time.perf_counter() - t0, events=self.events, clip_info=self.clip_info)
         self.kept.add(self.it, self.drive, response)
         if self.best is None or nee < self.best[0]:
-            self.best = (nee, self.it, self.drive.copy(), response.copy())
+            self.best = (nee, self.it, self.drive, response.copy())   # the loop never changes a drive in place
         self.last = (self.drive, response)
         if self.abort is not None:
             hit = self.abort.violation(response, self.rig.outputs, self._time())
@@ -395,7 +395,7 @@ class _Run:
         frame = self.log.frame()
         passed = [r["iteration"] for r in self.log.rows if r.get("level_db", 0.0) == 0.0
                   and self.stop.passed(r, self.log.outputs, self.log.weights)]
-        return DfidResult(drive=bd, response=br, target=self.target, log=frame, best_iteration=bi,
+        return DfidResult(drive=bd.copy() if bd is self.drive else bd, response=br, target=self.target, log=frame, best_iteration=bi,
                           converged=bool(passed), iterations_to_threshold=(passed[0] if passed else None),
                           last_drive=self.drive, inputs=tuple(self.rig.inputs), outputs=tuple(self.rig.outputs),
                           step_size=self.rig.step_size, start_time=self.rig.start_time,
