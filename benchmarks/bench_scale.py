@@ -194,17 +194,22 @@ def _target(n, seconds):
     return t
 
 
-def _law_case(plant, n, seconds, law_name, taps, q):
+def _problem(plant, n, seconds, taps):
+    """(rig, model, target): the plant, its exact small-signal FIR (band 0–20 Hz recorded), the target."""
     from dfid_fmi.identify import LinearModel, numeric_linearization
-    from dfid_fmi.iterate.log import IterationLog
-    from dfid_fmi.metrics import nee_db, shock_response_spectrum
 
     rig = _rig(plant, n)
     lin = numeric_linearization(rig, n_taps=taps, amplitude=1.0)
     model = LinearModel(taps=lin.taps, step_size=H, inputs=rig.inputs, outputs=rig.outputs,
                         operating_point=lin.operating_point, info={"band_hz": list(BAND_HZ)})
-    del lin
-    target = _target(n, seconds)
+    return rig, model, _target(n, seconds)
+
+
+def _law_case(plant, n, seconds, law_name, taps, q):
+    from dfid_fmi.iterate.log import IterationLog
+    from dfid_fmi.metrics import nee_db, shock_response_spectrum
+
+    rig, model, target = _problem(plant, n, seconds, taps)
     law = _law(law_name)
     r = dict(kind="law")
     t0 = time.perf_counter()
@@ -247,15 +252,9 @@ def _loop_case(plant, n, seconds, law_name, taps, tests, q):
     """The whole loop: `run_dfid` with the law for ``tests`` tests (threshold unreachable), as `dfid run`
     iterates; a row's ``wall_s`` is its play + log row + the correction after it (one complete
     iteration), so the steady state is the largest ``wall_s`` after the law's memory filled."""
-    from dfid_fmi.identify import LinearModel, numeric_linearization
     from dfid_fmi.iterate import run_dfid
 
-    rig = _rig(plant, n)
-    lin = numeric_linearization(rig, n_taps=taps, amplitude=1.0)
-    model = LinearModel(taps=lin.taps, step_size=H, inputs=rig.inputs, outputs=rig.outputs,
-                        operating_point=lin.operating_point, info={"band_hz": list(BAND_HZ)})
-    del lin
-    target = _target(n, seconds)
+    rig, model, target = _problem(plant, n, seconds, taps)
     law = _law(law_name)
     t0 = time.perf_counter()
     res = run_dfid(rig, target, law, model=model, max_iter=tests, threshold_db=-300.0, progress=False)

@@ -65,7 +65,7 @@ def rainflow_cycles(x):
     """
     a = np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1))
     buf = np.empty((max(a.size, 1), 4))
-    n = _cycles(a, buf)
+    n = _rainflow(a, buf, 1.0, True)[0]
     return buf[:n, 0], buf[:n, 1], buf[:n, 2].astype(np.int64), buf[:n, 3].astype(np.int64)
 
 
@@ -99,48 +99,13 @@ def _reversals(a):
 
 
 @numba.njit(cache=True)
-def _cycles(a, out):
-    """Fill ``out`` rows with (range, count, i1, i2); returns the number of cycles."""
+def _rainflow(a, out, m, store):
+    """The rainflow cycles of ``a``: with ``store``, rows (range, count, i1, i2) of ``out``; always
+    Σ count · range^m. Returns (number of cycles, that sum)."""
     rev = _reversals(a)
     stack = np.empty(rev.shape[0], dtype=np.int64)
     lo, hi = 0, 0                       # stack[lo:hi] holds the points (a deque: popleft = lo += 1)
     nc = 0
-    for r in range(rev.shape[0]):
-        stack[hi] = rev[r]
-        hi += 1
-        while hi - lo >= 3:
-            x1, x2, x3 = a[stack[hi - 3]], a[stack[hi - 2]], a[stack[hi - 1]]
-            big_x = abs(x3 - x2)
-            big_y = abs(x2 - x1)
-            if big_x < big_y:
-                break
-            if hi - lo == 3:
-                out[nc, 0], out[nc, 1] = abs(a[stack[lo]] - a[stack[lo + 1]]), 0.5
-                out[nc, 2], out[nc, 3] = stack[lo], stack[lo + 1]
-                nc += 1
-                lo += 1
-            else:
-                out[nc, 0], out[nc, 1] = big_y, 1.0
-                out[nc, 2], out[nc, 3] = stack[hi - 3], stack[hi - 2]
-                nc += 1
-                last = stack[hi - 1]
-                hi -= 3
-                stack[hi] = last
-                hi += 1
-    while hi - lo > 1:
-        out[nc, 0], out[nc, 1] = abs(a[stack[lo]] - a[stack[lo + 1]]), 0.5
-        out[nc, 2], out[nc, 3] = stack[lo], stack[lo + 1]
-        nc += 1
-        lo += 1
-    return nc
-
-
-@numba.njit(cache=True)
-def _damage(a, m):
-    """Σ count · range^m over the rainflow cycles of ``a``, in :func:`_cycles`' order, without storing them."""
-    rev = _reversals(a)
-    stack = np.empty(rev.shape[0], dtype=np.int64)
-    lo, hi = 0, 0
     total = 0.0
     for r in range(rev.shape[0]):
         stack[hi] = rev[r]
@@ -152,18 +117,32 @@ def _damage(a, m):
             if big_x < big_y:
                 break
             if hi - lo == 3:
-                total += 0.5 * abs(a[stack[lo]] - a[stack[lo + 1]]) ** m
+                rng, count, i1, i2 = abs(a[stack[lo]] - a[stack[lo + 1]]), 0.5, stack[lo], stack[lo + 1]
                 lo += 1
             else:
-                total += 1.0 * big_y ** m
+                rng, count, i1, i2 = big_y, 1.0, stack[hi - 3], stack[hi - 2]
                 last = stack[hi - 1]
                 hi -= 3
                 stack[hi] = last
                 hi += 1
+            if store:
+                out[nc, 0], out[nc, 1], out[nc, 2], out[nc, 3] = rng, count, i1, i2
+            total += count * rng ** m
+            nc += 1
     while hi - lo > 1:
-        total += 0.5 * abs(a[stack[lo]] - a[stack[lo + 1]]) ** m
+        rng = abs(a[stack[lo]] - a[stack[lo + 1]])
+        if store:
+            out[nc, 0], out[nc, 1], out[nc, 2], out[nc, 3] = rng, 0.5, stack[lo], stack[lo + 1]
+        total += 0.5 * rng ** m
+        nc += 1
         lo += 1
-    return total
+    return nc, total
+
+
+@numba.njit(cache=True)
+def _damage(a, m):
+    """Σ count · range^m over the rainflow cycles of ``a``, without storing them."""
+    return _rainflow(a, np.empty((1, 4)), m, False)[1]
 
 
 @numba.njit(cache=True, parallel=True)
