@@ -533,3 +533,16 @@ def test_euler_unstable_at_default_step_stable_at_1ms(conformance_fmus):
     assert grows.max() > 1e6 and coarse["time"][np.argmax(grows > 1e6)] < 5.0
     fine = simulate_fmu(path, stop_time=6.0, step_size=1e-3, output_interval=1e-3, input=sig, output=["x"])
     assert np.max(np.abs(fine["x"])) < 2.0 and abs(fine["x"][-1] - 1.0) < 0.05  # settles at K*F
+
+
+def test_rebuilding_gives_the_same_fmu_bytes(tmp_path):
+    """Run and campaign fingerprints hash the FMU file: the same sources must give the same bytes."""
+    import time
+    import zipfile
+
+    a = dfid_fmi.build_fmu("suspension", 2, out_dir=tmp_path / "a")
+    time.sleep(1.1)                                     # a zip of file mtimes would differ now
+    b = dfid_fmi.build_fmu("suspension", 2, out_dir=tmp_path / "b")
+    assert a.read_bytes() == b.read_bytes()
+    with zipfile.ZipFile(a) as zf:
+        assert "modelDescription.xml" in zf.namelist()

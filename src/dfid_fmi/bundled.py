@@ -217,7 +217,6 @@ def build_fmu(name: str = "suspension", fmi_version=2, out_dir: str | os.PathLik
         The compiler failed; the message carries its output.
     """
     import fmpy
-    from fmpy.util import create_zip_archive
 
     recipe = _recipe(name, fmi_version)
     cc = find_compiler(compiler)
@@ -237,9 +236,23 @@ def build_fmu(name: str = "suspension", fmi_version=2, out_dir: str | os.PathLik
         _compile_library(cc, recipe, token, library, verbose)
         shutil.copy2(xml_path, root / "modelDescription.xml")
         tmp_zip = out / f".{recipe.model_identifier}.fmu.{os.getpid()}.tmp"
-        create_zip_archive(str(tmp_zip), str(root))
+        _write_zip(tmp_zip, root)
         os.replace(tmp_zip, target)
     return target
+
+
+def _write_zip(path: Path, root: Path) -> None:
+    """Zip the files under ``root`` reproducibly: sorted entries, a fixed timestamp (1980-01-01) and fixed
+    permissions, so the same sources give the same FMU bytes (campaign and run fingerprints hash the FMU
+    file: a rebuild must not make finished cases look new)."""
+    import zipfile
+
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        for file in sorted(p for p in root.rglob("*") if p.is_file()):
+            info = zipfile.ZipInfo(file.relative_to(root).as_posix(), date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if os.access(file, os.X_OK) else 0o644) << 16
+            zf.writestr(info, file.read_bytes())
 
 
 def build_all(out_dir=None, compiler=None, verbose=False) -> list[Path]:
