@@ -51,3 +51,19 @@ def test_inverse_frf_blocked_form_agrees_with_the_exact_one(linear_rig, model, t
     long_law = InverseFRF()
     long_law.setup(model, np.zeros((600_000, 1)) + target[:1])
     assert long_law.describe()["form"] == "blocked"
+
+
+def test_pt_fxlms_long_records_correlate_block_by_block_to_the_same_gradient():
+    from scipy import signal
+
+    from dfid_fmi.iterate.pt_fxlms import pt_fxlms_batch
+
+    rng = np.random.default_rng(4)
+    taps = rng.standard_normal((300, 2, 3)) * np.exp(-np.arange(300) / 60.0)[:, None, None]
+    error = rng.standard_normal((4 * 32768 + 5000, 2))            # long enough for the blocked form
+    got = pt_fxlms_batch(error, taps)
+    want = np.zeros((error.shape[0], 3))
+    for m in range(3):
+        for p in range(2):
+            want[:, m] += signal.oaconvolve(error[:, p], taps[::-1, p, m])[299:299 + error.shape[0]]
+    np.testing.assert_allclose(got, want, atol=1e-9 * np.abs(want).max())

@@ -4,7 +4,9 @@ With a unit pulse train of period K as reference, the Fx-LMS filter *is* the dri
 update reduces to: after playing sample k, ``w[k−i] += μ · e_k · ĝ_i`` for ``i = 0 … Q−1``
 (indices below 0 dropped, never wrapped). Over one batch (one physical test) this sums to the
 gradient step ``w += μ · Ĝᵀe`` — a correlation of the error with the model's impulse response,
-computed here by FFT. MIMO: ``w_m += μ Σ_p correlate(e_p, ĝ_pm)``.
+computed here by FFT. MIMO: ``w_m += μ Σ_p correlate(e_p, ĝ_pm)``. Records longer than four block
+grids (:mod:`._blocks`) are correlated block by block by overlap-add, each error channel
+transformed once per block for all inputs; the result is the same correlation (to rounding).
 
 Step size: ``normalized=True`` (default) takes ``μ = μₙ / max_f σ_max(Ĝ(f))²``, the inverse of
 the largest eigenvalue of ĜĜᵀ for a long record, so the gradient iteration on the linear model is
@@ -20,6 +22,7 @@ import numpy as np
 from scipy import signal
 
 from ..errors import DfidConfigError
+from ._blocks import block_grid, overlap_add
 from .base import UpdateLaw, check_step
 
 __all__ = ["PTFxLMS", "pt_fxlms_batch", "pt_fxlms_per_sample", "max_gain_squared"]
@@ -49,12 +52,25 @@ def pt_fxlms_batch(error: np.ndarray, taps: np.ndarray) -> np.ndarray:
     """
     k = error.shape[0]
     q, p_n, m_n = taps.shape
+    n = block_grid(q)
+    if k > 4 * n:      # long records: each error channel transformed once per block, not once per input
+        return overlap_add(_correlation_bank(taps, n), np.asarray(error, dtype=np.float64), n)
     out = np.zeros((k, m_n))
     for m in range(m_n):
         for p in range(p_n):
             full = signal.oaconvolve(error[:, p], taps[::-1, p, m])
             out[:, m] += full[q - 1:q - 1 + k]
     return out
+
+
+def _correlation_bank(taps: np.ndarray, n: int) -> np.ndarray:
+    """The correlation with the FIR as a two-sided filter bank (F, M, P) on an ``n``-point grid: lag −i
+    carries ``taps[i]`` (``g[t] = Σ_i taps[i] e[t + i]``), so :func:`~._blocks.overlap_add` applies it."""
+    q = taps.shape[0]
+    rev = np.zeros((n,) + taps.shape[1:])
+    rev[0] = taps[0]
+    rev[n - q + 1:] = taps[:0:-1]                      # taps[i] at row n − i: lag −i
+    return np.swapaxes(np.fft.rfft(rev, axis=0), 1, 2)
 
 
 @numba.njit(cache=True)
