@@ -270,7 +270,8 @@ def test_worker_killed_mid_case_loses_only_its_running_test(tmp_path):
         for name in ("drive.csv", "response.csv"):
             assert (b / name).read_bytes() == (a / name).read_bytes(), (folder, name)
         sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
-        assert {k: v for k, v in sb.items() if k != "wall_s"} == {k: v for k, v in sa.items() if k != "wall_s"}
+        assert {k: v for k, v in sb.items() if k not in ("wall_s", "resume")} == \
+            {k: v for k, v in sa.items() if k != "wall_s"}
 
     # the victim: the tests completed before the kill were replayed from the record, not played again
     n_tests = _completed(victim)
@@ -288,6 +289,9 @@ def test_worker_killed_mid_case_loses_only_its_running_test(tmp_path):
     assert before in (recorded[:n_done], recorded[:n_done + 1]), (len(before), n_done)
     # the resumed run played from test n_done on, each once: none of the completed tests again
     assert after == recorded[n_done:]
+    # and the run folder says so: the n_done committed tests were replayed from the record
+    assert json.loads((victim / "summary.json").read_text())["resume"] == {"recorded_tests": n_done,
+                                                                          "replayed_tests": n_done}
     assert len(plays) - n_tests == len(before) - n_done <= 1                   # at most one test played twice
     # the reference run played each of its tests once
     ref_victim = tmp_path / "ref" / victim_row["folder"]

@@ -95,6 +95,8 @@ def test_resume_in_python_is_bit_identical_with_seeded_noise(tmp_path):
     again = execute(spec, part, progress=False, resume=True)
     np.testing.assert_array_equal(again.result.drive, ref.result.drive)
     pd.testing.assert_frame_equal(again.result.log.drop(columns="wall_s"), ref.result.log.drop(columns="wall_s"))
+    assert again.summary["resume"] == {"recorded_tests": 3, "replayed_tests": 3}     # said in summary.json
+    assert "resume" not in ref.summary
 
 
 def test_an_abort_limit_ends_the_run_with_the_test_logged(target, tmp_path, capsys):

@@ -591,6 +591,8 @@ def execute(spec: RunSpec, out_dir, *, rig=None, model=None, target=None, law=No
                                          progress, counter=rig)
     _write_outputs(spec, result, out)
     summary = _summary(spec, result, model, status, error, time.perf_counter() - t0)
+    if isinstance(play_rig, ReplayRig):   # a resumed run: its first tests came from the record, not the rig
+        summary["resume"] = {"recorded_tests": len(play_rig.drives), "replayed_tests": int(play_rig.replayed)}
     write_json(out / "summary.json", summary)
     folder.finish(summary["status"])
     outcome = RunOutcome(summary=summary, result=result, model=model)
