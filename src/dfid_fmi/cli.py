@@ -7,6 +7,7 @@ import signal
 import sys
 
 from .errors import DfidConfigError, DfidError, DfidInterrupted
+from .files import hold_interrupt, interrupt_held, raise_held_interrupt
 
 __all__ = ["main", "console"]
 
@@ -576,10 +577,21 @@ def _sigint(signum, frame):
         if f is None:
             break
         if f.f_code.co_name in _FINALIZERS or any(part in f.f_code.co_filename for part in _CALLBACK_PACKAGES):
-            threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
+            hold_interrupt()                 # the loop raises it after the test being played at the latest
+            threading.Timer(0.05, _redeliver).start()
             return
         f = f.f_back
+    if interrupt_held():
+        raise_held_interrupt()
     raise KeyboardInterrupt
+
+
+def _redeliver():
+    """Send the held Ctrl-C again, unless the loop has raised it meanwhile."""
+    import os
+
+    if interrupt_held():
+        os.kill(os.getpid(), signal.SIGINT)
 
 
 def console() -> int:

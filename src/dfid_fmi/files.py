@@ -15,7 +15,8 @@ from typing import Callable
 
 from .errors import OutputError
 
-__all__ = ["atomic_write", "atomic_save_npy", "defer_interrupt"]
+__all__ = ["atomic_write", "atomic_save_npy", "defer_interrupt", "hold_interrupt", "interrupt_held",
+           "raise_held_interrupt"]
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[Path], object], *, suffix: str = ".tmp") -> Path:
@@ -93,3 +94,25 @@ class defer_interrupt:
         if self.hit and exc[0] is None:
             raise KeyboardInterrupt
         return False
+
+
+_HELD = {"interrupt": False}
+
+
+def hold_interrupt() -> None:
+    """Note a Ctrl-C that could not be raised where it landed (the console's handler found it in a
+    finalizer or in numba's own Python code): :func:`raise_held_interrupt` raises it at the next safe
+    point, so it is never deferred past the test being played."""
+    _HELD["interrupt"] = True
+
+
+def interrupt_held() -> bool:
+    """Whether a held Ctrl-C is waiting."""
+    return _HELD["interrupt"]
+
+
+def raise_held_interrupt() -> None:
+    """Raise a held Ctrl-C now (KeyboardInterrupt), if there is one; a no-op otherwise."""
+    if _HELD["interrupt"]:
+        _HELD["interrupt"] = False
+        raise KeyboardInterrupt

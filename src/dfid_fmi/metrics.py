@@ -145,17 +145,17 @@ def _damage(a, m):
     return _rainflow(a, np.empty((1, 4)), m, False)[1]
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _damage_columns(x, m):
     out = np.zeros(x.shape[1])
-    for j in numba.prange(x.shape[1]):
+    for j in range(x.shape[1]):
         if x.shape[0] >= 3:
             out[j] = _damage(np.ascontiguousarray(x[:, j]), m)
     return out
 
 
 def pseudo_damage_columns(x, exponent: float = 5.0) -> np.ndarray:
-    """:func:`pseudo_damage` of every column of ``x`` (K, P), the columns counted in parallel."""
+    """:func:`pseudo_damage` of every column of ``x`` (K, P), one compiled loop over the columns (serial: numba's parallel loops run Python code at every call, where Ctrl-C has to wait)."""
     return _damage_columns(np.asarray(_as2d(x), dtype=np.float64), float(exponent))
 
 

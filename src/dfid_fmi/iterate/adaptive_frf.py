@@ -354,13 +354,13 @@ class AdaptiveInverseFRF(UpdateLaw):
                 "secant_updates": int(getattr(self, "updates", 0))}
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _anderson_normal(err, past_e, order, start, length, phi, offset):
     """Per window w: A_ij = Σ_k φ_w(k) Σ_p Δe_i Δe_j and b_i = Σ_k φ_w(k) Σ_p Δe_i e, Δe_i = e − e_(order[i])."""
     n_w, m, p_n = start.size, order.size, err.shape[1]
     a = np.zeros((n_w, m, m))
     b = np.zeros((n_w, m))
-    for w in numba.prange(n_w):
+    for w in range(n_w):
         de = np.empty(m)
         for r in range(length[w]):
             k = start[w] + r
@@ -379,16 +379,17 @@ def _anderson_normal(err, past_e, order, start, length, phi, offset):
     return a, b
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _anderson_extrapolate(drive, err, past_u, past_e, order, gamma, start, length, phi, offset):
-    """u* = u − Σ_w φ_w Σ_i γ_wi (u − u_i), e* likewise (Σ_w φ_w = 1 at every row). Windows overlap only
-    their neighbours, so the even and then the odd ones are done in parallel without a race."""
+    """u* = u − Σ_w φ_w Σ_i γ_wi (u − u_i), e* likewise (Σ_w φ_w = 1 at every row); the even windows, then
+    the odd ones (windows overlap only their neighbours). Serial on purpose: numba's parallel loops
+    run Python code (``_numba_unpickle``) at every call, where Ctrl-C has to wait (see ``cli._sigint``)."""
     u_star = drive.copy()
     e_star = err.copy()
     m = order.size
     n_half = (start.size + 1) // 2
     for parity in range(2):
-        for h in numba.prange(n_half):
+        for h in range(n_half):
             w = 2 * h + parity
             if w >= start.size:
                 continue

@@ -36,14 +36,14 @@ def _db(num, den) -> float:
 
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _output_stats(response, error, target_mean):
     """Per column of (K, P) records, in one pass each (no temporaries): max |e|, and the TRAC sums of the
     dynamic parts Σ d̃ỹ, Σ d̃², Σ ỹ² (d = response + error, means removed; the sums are taken about the
     target's mean, so a large offset cancels before squaring)."""
     k, p_n = response.shape
     out = np.zeros((p_n, 4))
-    for j in numba.prange(p_n):
+    for j in range(p_n):
         sy, sd, emax = 0.0, 0.0, 0.0
         for i in range(k):
             y = response[i, j] - target_mean[j]
@@ -64,12 +64,12 @@ def _output_stats(response, error, target_mean):
     return out
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _rms_peak(x):
     """(RMS, max |x|) of every column of (K, M), one pass each."""
     k, m_n = x.shape
     out = np.zeros((m_n, 2))
-    for j in numba.prange(m_n):
+    for j in range(m_n):
         s, peak = 0.0, 0.0
         for i in range(k):
             s += x[i, j] * x[i, j]

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import defer_interrupt
+from ..files import defer_interrupt, raise_held_interrupt
 from ..errors import DfidAborted, DfidConfigError, DfidInterrupted, StepError
 from .base import UpdateLaw
 from .log import (INITIAL, PREDICTED_LIMIT, RESPONSE_LIMIT, ROLLBACK, STALLED, STEP_HALVED, STOP_EVENTS, UNREACHABLE,
@@ -508,6 +508,7 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     try:
         while True:
             error = run.play()
+            raise_held_interrupt()      # a Ctrl-C the console held back (it landed in numba code) ends the run here
             if run.finished() or not run.step(error):
                 break
     except KeyboardInterrupt:
