@@ -85,12 +85,59 @@ def test_long_records_use_the_blocked_form_with_grid_sized_arrays(model):
 
 
 def test_blocked_and_exact_forms_agree(linear_rig, model, target):
-    exact, blocked = AdaptiveInverseFRF(), AdaptiveInverseFRF(blocked=True, block_fft=4096)
+    # the blocked form takes the frequency-domain inverse alone: compared with the exact form's (cg_iter=0)
+    exact, blocked = AdaptiveInverseFRF(cg_iter=0), AdaptiveInverseFRF(blocked=True, block_fft=4096)
     for law in (exact, blocked):
         law.setup(model, target)
     z = np.zeros_like(target)
     ce, cb = exact.correction(z, target), blocked.correction(z, target)
     assert np.linalg.norm(cb - ce) / np.linalg.norm(ce) < 1e-3     # measured 1.8e-4
-    runs = [run_dfid(linear_rig, target, AdaptiveInverseFRF(blocked=b, block_fft=4096), model=model, max_iter=6,
+    runs = [run_dfid(linear_rig, target, AdaptiveInverseFRF(blocked=b, block_fft=4096, cg_iter=0), model=model,
+                     max_iter=6,
                      threshold_db=-300).log["nee_dyn_db"].to_numpy() for b in (False, True)]
     assert runs[1][-1] < -40 and np.max(np.abs(runs[1] - runs[0])) < 1.0    # dB, test by test
+
+
+# --------------------------------------------------------------------------- the step solved over the record
+
+def _model_residual(law, error, du):
+    return error - law._through_model(du)
+
+
+def test_the_operators_of_the_record_step_are_adjoint(model, target):
+    law = AdaptiveInverseFRF()
+    law.setup(model, target)
+    rng = np.random.default_rng(0)
+    x, y = rng.standard_normal(target.shape), rng.standard_normal(target.shape)
+    for op in (law._confine, law._through_model):
+        lhs, rhs = np.vdot(op(x), y), np.vdot(x, op(y, adjoint=True))
+        assert abs(lhs - rhs) <= 1e-9 * abs(lhs)
+
+
+def test_the_record_step_corrects_the_error_at_the_start_that_the_frequency_domain_inverse_cannot(model):
+    # an error that is large from the first samples on: the regularized inverse leads the error it corrects,
+    # so part of its correction for the first second falls before t = 0 and is cut off
+    h = model.step_size
+    k = int(8.0 / h)
+    t = np.arange(k) * h
+    error = (0.01 * np.sin(2 * np.pi * 1.3 * t) * (1 - np.exp(-t / 0.05)))[:, None]
+    first = slice(0, int(1.0 / h))
+    residual = {}
+    for n in (0, 30):
+        law = AdaptiveInverseFRF(cg_iter=n, depth=0)
+        law.setup(model, error)
+        r = _model_residual(law, error, law.correction(np.zeros_like(error), error))
+        residual[n] = (10 * np.log10(np.sum(r[first] ** 2) / np.sum(error[first] ** 2)),
+                       10 * np.log10(np.sum(r ** 2) / np.sum(error ** 2)))
+    assert residual[30][0] < residual[0][0] - 10          # the first second: on the model, far less error left
+    assert residual[30][1] < residual[0][1]               # and over the record
+
+
+def test_record_step_option_is_checked_and_described(model, target):
+    from dfid_fmi.errors import DfidConfigError
+
+    with pytest.raises(DfidConfigError, match="cg_iter"):
+        AdaptiveInverseFRF(cg_iter=-1)
+    law = AdaptiveInverseFRF(cg_iter=7)
+    law.setup(model, target)
+    assert law.describe()["cg_iter"] == 7

@@ -37,6 +37,17 @@ extrapolation follows a plant whose local gain changes along the record (end sto
 damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 85 tests over the 18
 cells instead of 108 without it, and no cell needing more.
 
+The step itself is solved over the record (``cg_iter`` > 0, default 30): the regularized
+frequency-domain inverse is the least-squares answer for an infinitely long record, and near the
+record's start its correction would need drive before t = 0 (it leads the error it corrects), which
+is cut off, so the error of the first second is corrected only in part at every test (measured on
+the half car: 29 % of the correction for an error in the first second falls before t = 0, and that
+second then holds most of the error; see README). The step is therefore refined by conjugate
+gradients on ``min ‖e − Ĥ B x‖² + ε σ² ‖x‖²`` with the drive change ``B x`` confined to the record,
+the band and the fades, started from the frequency-domain inverse (each iteration: two passes
+through Ĥ and the band filter, by FFT) — the norm-optimal step of ILC (Amann, Owens & Rogers 1996)
+on the secant-updated model.
+
 Long records (rig-sized problems: tens of minutes × many channels) use the *blocked* form
 (``blocked=None``: automatically when the padded record would need more than four times the
 block grid): Ĥ, Ĥ₀ and the secant sums live on a grid of ``block_fft`` points (default
@@ -132,13 +143,18 @@ class AdaptiveInverseFRF(UpdateLaw):
         longer than ``4 * block_fft``; True/False force it).
     block_fft : int or None
         Grid of the blocked form (None: ``max(2**15, 4 * taps)`` rounded to a fast FFT length).
+    cg_iter : int
+        Conjugate-gradient iterations refining each step over the record (0: the frequency-domain
+        inverse alone). The blocked form (long records) takes the frequency-domain inverse alone
+        whatever ``cg_iter`` says: on records of many minutes the first second is a small share.
     """
 
     name = "adaptive-frf"
 
     def __init__(self, step: float = 1.0, epsilon: float = 1e-6, band_hz="model", taper_fraction: float = 0.1,
                  update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1, depth: int = 5,
-                 window_s: float | None = 4.0, blocked: bool | None = None, block_fft: int | None = None):
+                 window_s: float | None = 4.0, blocked: bool | None = None, block_fft: int | None = None,
+                 cg_iter: int = 30):
         super().__init__()
         self.step = check_step(step, self.name)
         for name, value, ok in (("epsilon", epsilon, epsilon > 0), ("taper_fraction", taper_fraction,
@@ -167,6 +183,9 @@ class AdaptiveInverseFRF(UpdateLaw):
             raise DfidConfigError(f"adaptive-frf: block_fft must be an integer >= 64 or None, got {block_fft!r}",
                                   field="block_fft")
         self.blocked, self.block_fft = blocked, None if block_fft is None else int(block_fft)
+        if isinstance(cg_iter, bool) or not isinstance(cg_iter, (int, np.integer)) or cg_iter < 0:
+            raise DfidConfigError(f"adaptive-frf: cg_iter must be an integer >= 0, got {cg_iter!r}", field="cg_iter")
+        self.cg_iter = int(cg_iter)
 
     def _setup(self, model, target):
         k = target.shape[0]
@@ -242,10 +261,55 @@ class AdaptiveInverseFRF(UpdateLaw):
         return np.linalg.solve(hh @ self.h + self.epsilon * sig ** 2 * eye, hh @ e_f[:, :, None])[:, :, 0]
 
     def _step_for(self, error):
-        """β L(e): the regularized inverse step on the current Ĥ, in band, faded at the ends."""
+        """β Δu: the regularized inverse step on the current Ĥ, in band, faded at the ends, refined over the
+        record by ``cg_iter`` conjugate-gradient iterations."""
         k = error.shape[0]
-        du_f = self._inverse_step(np.fft.rfft(error, n=self.n_fft, axis=0)) * self.weight[:, None]
-        return self.step * np.fft.irfft(du_f, n=self.n_fft, axis=0)[:k] * self.fade
+        if self.cg_iter == 0:
+            du_f = self._inverse_step(np.fft.rfft(error, n=self.n_fft, axis=0)) * self.weight[:, None]
+            return self.step * np.fft.irfft(du_f, n=self.n_fft, axis=0)[:k] * self.fade
+        x = np.fft.irfft(self._inverse_step(np.fft.rfft(error, n=self.n_fft, axis=0)), n=self.n_fft, axis=0)[:k]
+        x = self._record_lsq(error, x)
+        return self.step * self._confine(x)
+
+    def _confine(self, x, adjoint=False):
+        """B x: ``x`` (K, M) filtered by the band weight (zero phase) and faded at the record's ends; or Bᵀ x
+        (faded, then filtered: the filter is symmetric on the record, the fade diagonal, but they do not commute)."""
+        k = x.shape[0]
+        if adjoint:
+            x = x * self.fade
+        out = np.fft.irfft(np.fft.rfft(x, n=self.n_fft, axis=0) * self.weight[:, None], n=self.n_fft, axis=0)[:k]
+        return out if adjoint else out * self.fade
+
+    def _through_model(self, du, adjoint=False):
+        """Ĥ du on the record (K, M) → (K, P), or the adjoint Ĥᴴ applied to (K, P) → (K, M), truncated to K rows."""
+        k = du.shape[0]
+        spec = np.fft.rfft(du, n=self.n_fft, axis=0)
+        out = np.einsum("fpm,fp->fm", np.conj(self.h), spec) if adjoint else np.einsum("fpm,fm->fp", self.h, spec)
+        return np.fft.irfft(out, n=self.n_fft, axis=0)[:k]
+
+    def _record_lsq(self, error, x):
+        """``cg_iter`` conjugate-gradient iterations on (Aᵀ A + λ) x = Aᵀ e, A = Ĥ B on the record, from ``x``.
+
+        λ = ε · max|Ĥ|², the frequency-domain inverse's regularization."""
+        lam = self.epsilon * float(np.max(np.abs(self.h))) ** 2
+
+        def normal(v):
+            return self._confine(self._through_model(self._through_model(self._confine(v)), adjoint=True),
+                                 adjoint=True) + lam * v
+
+        r = self._confine(self._through_model(error, adjoint=True), adjoint=True) - normal(x)
+        p = r.copy()
+        rr = float(np.vdot(r, r))
+        for _ in range(self.cg_iter):
+            if rr <= 0:
+                break
+            q = normal(p)
+            alpha = rr / float(np.vdot(p, q))
+            x = x + alpha * p
+            r = r - alpha * q
+            rr, rr_old = float(np.vdot(r, r)), rr
+            p = r + (rr / rr_old) * p
+        return x
 
     def _anderson(self, drive, error):
         """(u*, e*): the drive and error extrapolated from the recent tests, γ fitted per window.
@@ -350,7 +414,7 @@ class AdaptiveInverseFRF(UpdateLaw):
                 "band_used_hz": None if self.band_used_hz is None else [float(b) for b in self.band_used_hz],
                 "update": self.update, "smooth_hz": self.smooth_hz, "edge_s": self.edge_s, "depth": self.depth,
                 "window_s": self.window_s, "form": "blocked" if getattr(self, "is_blocked", False) else "exact",
-                "fft_points": int(getattr(self, "n_fft", 0)),
+                "fft_points": int(getattr(self, "n_fft", 0)), "cg_iter": self.cg_iter,
                 "secant_updates": int(getattr(self, "updates", 0))}
 
 
