@@ -138,6 +138,41 @@ def test_record_step_option_is_checked_and_described(model, target):
 
     with pytest.raises(DfidConfigError, match="cg_iter"):
         AdaptiveInverseFRF(cg_iter=-1)
+    with pytest.raises(DfidConfigError, match="on_rollback"):
+        AdaptiveInverseFRF(on_rollback="keep")
     law = AdaptiveInverseFRF(cg_iter=7)
     law.setup(model, target)
     assert law.describe()["cg_iter"] == 7
+
+
+# --------------------------------------------------------------------------- a rolled-back test
+
+def test_a_rolled_back_test_is_learned_from_and_the_full_step_comes_back(linear_rig, model, target):
+    wrong = _scaled(model, 0.25)          # a quarter of the gain: the first step overshoots four times, rolled back
+    runs = {}
+    for mode, recovers in (("learn", True), ("forget", True), ("forget", False)):
+        law = AdaptiveInverseFRF(on_rollback=mode)
+        law.scale_recovers = recovers     # False: the loop's behaviour before (a halved scale stays halved)
+        runs[mode, recovers] = run_dfid(linear_rig, target, law, model=wrong, max_iter=12, threshold_db=-40,
+                                        threshold_on="nee_dyn")
+    nee = {key: r.log["nee_dyn_db"].to_numpy() for key, r in runs.items()}
+    assert "rollback" in runs["learn", True].log["event"].iloc[1]
+    # the test after the rollback: the rolled-back test's secant pair corrected Ĥ
+    assert nee["learn", True][2] < nee["forget", True][2] - 3
+    assert runs["learn", True].log["step"].iloc[3] == 1.0                   # the full step is back
+    assert runs["learn", True].iterations_to_threshold <= 3
+    assert runs["forget", False].iterations_to_threshold >= 6
+
+
+def test_laws_that_do_not_learn_forget_on_rollback():
+    from dfid_fmi.iterate import InverseFRF
+
+    class Probe(InverseFRF):
+        forgot = 0
+
+        def reset_memory(self):
+            self.forgot += 1
+
+    law = Probe()
+    law.rejected(np.zeros((4, 1)), np.zeros((4, 1)))
+    assert law.forgot == 1 and not law.scale_recovers

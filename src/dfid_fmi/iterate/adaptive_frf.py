@@ -147,14 +147,18 @@ class AdaptiveInverseFRF(UpdateLaw):
         Conjugate-gradient iterations refining each step over the record (0: the frequency-domain
         inverse alone). The blocked form (long records) takes the frequency-domain inverse alone
         whatever ``cg_iter`` says: on records of many minutes the first second is a small share.
+    on_rollback : {"learn", "forget"}
+        What a test the loop rolls back leaves behind (:meth:`rejected`): its measurement, in Ĥ and
+        in the Anderson step's past tests (default), or nothing.
     """
 
     name = "adaptive-frf"
+    scale_recovers = True          # it learns from a rolled-back test (``on_rollback``), so its full step comes back
 
     def __init__(self, step: float = 1.0, epsilon: float = 1e-6, band_hz="model", taper_fraction: float = 0.1,
                  update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1, depth: int = 5,
                  window_s: float | None = 4.0, blocked: bool | None = None, block_fft: int | None = None,
-                 cg_iter: int = 30):
+                 cg_iter: int = 30, on_rollback: str = "learn"):
         super().__init__()
         self.step = check_step(step, self.name)
         for name, value, ok in (("epsilon", epsilon, epsilon > 0), ("taper_fraction", taper_fraction,
@@ -186,6 +190,10 @@ class AdaptiveInverseFRF(UpdateLaw):
         if isinstance(cg_iter, bool) or not isinstance(cg_iter, (int, np.integer)) or cg_iter < 0:
             raise DfidConfigError(f"adaptive-frf: cg_iter must be an integer >= 0, got {cg_iter!r}", field="cg_iter")
         self.cg_iter = int(cg_iter)
+        if on_rollback not in ("learn", "forget"):
+            raise DfidConfigError(f"adaptive-frf: on_rollback must be 'learn' or 'forget', got {on_rollback!r}",
+                                  field="on_rollback")
+        self.on_rollback = on_rollback
 
     def _setup(self, model, target):
         k = target.shape[0]
@@ -317,10 +325,6 @@ class AdaptiveInverseFRF(UpdateLaw):
         The past tests live in ring buffers (depth, K, ·) — float32 in the blocked form — and the
         per-window normal equations and the extrapolation are compiled loops over them (no
         temporary of the record's size per past test)."""
-        if self._past_u is None:
-            dtype = np.float32 if self.is_blocked else np.float64
-            self._past_u = np.empty((self.depth,) + drive.shape, dtype=dtype)
-            self._past_e = np.empty((self.depth,) + error.shape, dtype=dtype)
         order = np.asarray(self._slots, dtype=np.int64)                         # oldest first
         if order.size:
             a, b = _anderson_normal(error, self._past_e, order, self._win_start, self._win_len, self._win_phi,
@@ -331,15 +335,39 @@ class AdaptiveInverseFRF(UpdateLaw):
                                                    self._win_start, self._win_len, self._win_phi, self._win_offset)
         else:
             u_star, e_star = drive, error
+        self._remember(drive, error)
+        return u_star, e_star
+
+    def _remember(self, drive, error):
+        """Store a test in the ring buffers of the Anderson step (the oldest of ``depth`` goes)."""
+        if self._past_u is None:
+            dtype = np.float32 if self.is_blocked else np.float64
+            self._past_u = np.empty((self.depth,) + drive.shape, dtype=dtype)
+            self._past_e = np.empty((self.depth,) + error.shape, dtype=dtype)
         slot = len(self._slots) if len(self._slots) < self.depth else self._slots.pop(0)
         self._past_u[slot] = drive
         self._past_e[slot] = error
         self._slots.append(slot)
-        return u_star, e_star
 
-    def correction(self, drive, error):
+    def rejected(self, drive, error):
+        """A test the loop rolled back is still a measurement of the plant: with ``on_rollback="learn"``
+        (default) its secant pair enters Ĥ and the test joins the Anderson step's past tests (the
+        next correction starts from the best drive, so the pair (rolled-back test → best) enters too);
+        ``"forget"``: the memory is reset, as other laws do."""
+        if self.on_rollback == "forget":
+            self.reset_memory()
+            return
         if self.is_blocked:
-            return self._blocked_correction(drive, error)
+            self._blocked_learn(drive, error)
+        else:
+            self._learn(drive, error)
+        if self.depth:
+            self._remember(drive, error)
+            if self.is_blocked:
+                self.previous = (self._past_u[self._slots[-1]], self._past_e[self._slots[-1]])
+
+    def _learn(self, drive, error):
+        """The secant update of Ĥ from the last test to this one (exact form)."""
         response = self.target - error
         u_f = np.fft.rfft(drive, n=self.n_fft, axis=0)
         y_f = np.fft.rfft(response, n=self.n_fft, axis=0)
@@ -347,6 +375,11 @@ class AdaptiveInverseFRF(UpdateLaw):
             update = self._secant if self.update == "broyden" else self._least_squares
             update(u_f - self.previous[0], y_f - self.previous[1])
         self.previous = (u_f, y_f)
+
+    def correction(self, drive, error):
+        if self.is_blocked:
+            return self._blocked_correction(drive, error)
+        self._learn(drive, error)
         if self.depth == 0:
             return self._step_for(error)
         u_star, e_star = self._anderson(drive, error)
@@ -355,6 +388,19 @@ class AdaptiveInverseFRF(UpdateLaw):
     # ----------------------------------------------------------------------- blocked form (long records)
 
     def _blocked_correction(self, drive, error):
+        self._blocked_learn(drive, error)
+        if self.depth == 0:
+            return self._blocked_step(error)
+        u_star, e_star = self._anderson(drive, error)
+        self.previous = (self._past_u[self._slots[-1]], self._past_e[self._slots[-1]])   # views: this test
+        if u_star is drive:                                                     # no past test yet
+            return self._blocked_step(error)
+        u_star -= drive                                                         # in place: rig-sized arrays
+        u_star += self._blocked_step(e_star)
+        return u_star
+
+    def _blocked_learn(self, drive, error):
+        """The secant update of Ĥ from the last test to this one (blocked form: Welch sums on the grid)."""
         if self.update != "none" and self.previous is not None:
             du = np.subtract(drive, self.previous[0], dtype=np.float32)         # float32 like the stored tests
             dy = np.subtract(self.previous[1], error, dtype=np.float32)         # Δy = Δ(target − e) = −Δe
@@ -373,14 +419,6 @@ class AdaptiveInverseFRF(UpdateLaw):
                 self.updates += 1
         if self.depth == 0:
             self.previous = (drive.astype(np.float32), error.astype(np.float32))
-            return self._blocked_step(error)
-        u_star, e_star = self._anderson(drive, error)
-        self.previous = (self._past_u[self._slots[-1]], self._past_e[self._slots[-1]])   # views: this test
-        if u_star is drive:                                                     # no past test yet
-            return self._blocked_step(error)
-        u_star -= drive                                                         # in place: rig-sized arrays
-        u_star += self._blocked_step(e_star)
-        return u_star
 
     def _solve_lsq(self):
         power = np.real(np.trace(self.suu, axis1=1, axis2=2))
@@ -415,6 +453,7 @@ class AdaptiveInverseFRF(UpdateLaw):
                 "update": self.update, "smooth_hz": self.smooth_hz, "edge_s": self.edge_s, "depth": self.depth,
                 "window_s": self.window_s, "form": "blocked" if getattr(self, "is_blocked", False) else "exact",
                 "fft_points": int(getattr(self, "n_fft", 0)), "cg_iter": self.cg_iter,
+                "on_rollback": self.on_rollback,
                 "secant_updates": int(getattr(self, "updates", 0))}
 
 

@@ -76,6 +76,10 @@ class UpdateLaw(ABC):
     #: not offered by :meth:`options` and never come from a CLI flag or a campaign file
     objects: tuple = ()
 
+    #: after a test that needed no rollback the loop doubles a halved ``scale`` back towards 1 (a law that
+    #: learns from the rolled-back test can take its full step again); False: a halved scale stays halved
+    scale_recovers: bool = False
+
     def __init__(self):
         self.scale = 1.0
         self.model: LinearModel | None = None
@@ -129,7 +133,14 @@ class UpdateLaw(ABC):
     # ------------------------------------------------------------------ use
 
     def reset_memory(self) -> None:  # noqa: B027 - optional hook
-        """Forget state carried between iterations (called after a rollback)."""
+        """Forget state carried between iterations (by default called after a rollback: see :meth:`rejected`)."""
+
+    def rejected(self, drive: np.ndarray, error: np.ndarray) -> None:
+        """A test the loop rolled back (its ``drive`` and ``error``); the next correction starts from the best.
+
+        By default the law forgets its memory (:meth:`reset_memory`); a law that learns from every test may
+        keep the measurement instead."""
+        self.reset_memory()
 
     def setup(self, model: LinearModel, target: np.ndarray, mask: np.ndarray | None = None) -> None:
         """Bind the law to a model, a target (K, P) and a time-slice weight (K, 1) or None."""

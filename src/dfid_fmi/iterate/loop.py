@@ -362,10 +362,12 @@ class _Run:
             if self.law.scale < self.rollback.min_scale:
                 self.log.add_event(STALLED)
                 return False
+            self.law.rejected(self.drive, error)
             self.drive = self.best[2].copy()
             error = self.target - self.best[3]
-            self.law.reset_memory()
             self.events = [STEP_HALVED]
+        elif self.law.scale < 1.0 and self.law.scale_recovers:
+            self.law.scale = min(1.0, 2.0 * self.law.scale)
         delta = self.law.correction(self.drive, error)
         if np.shape(delta) != self.drive.shape:
             raise RuntimeError(f"the {self.law.name} law returned a correction of shape {np.shape(delta)}, "
