@@ -70,7 +70,7 @@ from ..errors import DfidConfigError
 from ..identify.excitation import check_band
 from ._blocks import block_grid, overlap_add, welch_sums
 from .base import UpdateLaw, check_step
-from .inverse_frf import InverseFRF, largest_singular_value
+from .inverse_frf import InverseFRF, tikhonov_inverse
 
 __all__ = ["AdaptiveInverseFRF"]
 
@@ -260,13 +260,10 @@ class AdaptiveInverseFRF(UpdateLaw):
         self._solve_lsq()
 
     def _inverse_step(self, e_f):
-        hh = np.conj(np.swapaxes(self.h, 1, 2))                                 # (F, M, P)
+        """(ĤᴴĤ + ε σ² I)⁻¹ Ĥᴴ E: the regularized inverse of the current Ĥ applied to the error's spectrum."""
         if self.h.shape[1:] == (1, 1):
-            g2 = np.abs(self.h[:, 0, 0]) ** 2
-            return (hh[:, 0, 0] / (g2 + self.epsilon * g2.max()) * e_f[:, 0])[:, None]
-        sig = largest_singular_value(self.h, 4096)
-        eye = np.eye(self.h.shape[2])[None]
-        return np.linalg.solve(hh @ self.h + self.epsilon * sig ** 2 * eye, hh @ e_f[:, :, None])[:, :, 0]
+            return tikhonov_inverse(self.h, self.epsilon)[:, :, 0] * e_f
+        return np.einsum("fmp,fp->fm", tikhonov_inverse(self.h, self.epsilon, block=4096), e_f)
 
     def _step_for(self, error):
         """β Δu: the regularized inverse step on the current Ĥ, in band, faded at the ends, refined over the
@@ -433,13 +430,9 @@ class AdaptiveInverseFRF(UpdateLaw):
 
     def _inverse_bank(self):
         """G = W (ĤᴴĤ + ε σ²I)⁻¹ Ĥᴴ on the block grid, (F, M, P)."""
-        if self.h.shape[1:] == (1, 1):
-            g2 = np.abs(self.h[:, 0, 0]) ** 2
-            return (np.conj(self.h[:, 0, 0]) / (g2 + self.epsilon * g2.max()) * self.weight)[:, None, None]
-        sig = largest_singular_value(self.h, 4096)
-        eye = np.eye(self.h.shape[2])[None]
-        hh = np.conj(np.swapaxes(self.h, 1, 2))
-        return np.linalg.solve(hh @ self.h + self.epsilon * sig ** 2 * eye, hh) * self.weight[:, None, None]
+        bank = tikhonov_inverse(self.h, self.epsilon, block=4096)
+        bank *= self.weight[:, None, None]
+        return bank
 
     def _blocked_step(self, error):
         """β L(e) as a two-sided FIR of ``n_fft`` taps (lags −n/2 … n/2 − 1), applied by overlap-add."""

@@ -21,13 +21,33 @@ from ..errors import DfidConfigError
 from ._blocks import block_grid, overlap_add
 from .base import UpdateLaw, check_step
 
-__all__ = ["InverseFRF", "largest_singular_value"]
+__all__ = ["InverseFRF", "largest_singular_value", "tikhonov_inverse"]
 
 
 def largest_singular_value(h: np.ndarray, block: int = 65536) -> float:
     """``max_f σ_max(H(f))`` of an FRF bank (F, P, M), computed ``block`` frequencies at a time."""
     return max(float(np.max(np.linalg.svd(h[a:a + block], compute_uv=False)[:, 0]))
                for a in range(0, h.shape[0], block))
+
+
+def tikhonov_inverse(h: np.ndarray, epsilon: float, *, block: int = 65536, overwrite: bool = False) -> np.ndarray:
+    """The Tikhonov-regularized inverse bank ``(ĤᴴĤ + ε σ² I)⁻¹ Ĥᴴ`` of an FRF bank ``h`` (F, P, M) → (F, M, P).
+
+    σ² is ``max_f |Ĥ(f)|²`` for one channel and ``max_f σ_max(Ĥ(f))²`` for several; the banks are
+    solved ``block`` frequencies at a time. ``overwrite=True`` writes a square bank's inverse into
+    ``h`` itself (one (F, M, M) array in memory)."""
+    p_n, m_n = h.shape[1:]
+    if p_n == 1 and m_n == 1:
+        g2 = np.abs(h[:, 0, 0]) ** 2
+        return (np.conj(h[:, 0, 0]) / (g2 + epsilon * g2.max()))[:, None, None]
+    eps = epsilon * largest_singular_value(h, block) ** 2
+    inv = h if (overwrite and p_n == m_n) else np.empty((h.shape[0], m_n, p_n), dtype=complex)
+    eye = np.eye(m_n)[None]
+    for a in range(0, h.shape[0], block):
+        hb = h[a:a + block].copy()
+        hh = np.conj(np.swapaxes(hb, 1, 2))                                      # (B, M, P)
+        inv[a:a + block] = np.linalg.solve(hh @ hb + eps * eye, hh)
+    return inv
 
 
 class InverseFRF(UpdateLaw):
@@ -118,27 +138,17 @@ class InverseFRF(UpdateLaw):
         self.n_fft = n_block if self.is_blocked else n_exact
         h = np.fft.rfft(model.taps, n=self.n_fft, axis=0)                      # (F, P, M)
         f = np.fft.rfftfreq(self.n_fft, model.step_size)
-        if p_n == 1 and m_n == 1:
-            g2 = np.abs(h[:, 0, 0]) ** 2
-            eps = self.epsilon * g2.max()
-            inv = (np.conj(h[:, 0, 0]) / (g2 + eps))[:, None, None]
-        else:
+        if self.regularization == "tikhonov":       # square banks inverted in place, block by block
+            inv = tikhonov_inverse(h, self.epsilon, block=self.block, overwrite=True)
+        else:                                          # truncated SVD (several channels only)
             sig_max = largest_singular_value(h, self.block)
-            eps = self.epsilon * sig_max ** 2
-            # square banks are inverted in place, block by block (one (F, M, M) array in memory)
             inv = h if p_n == m_n else np.empty((h.shape[0], m_n, p_n), dtype=complex)
-            eye = np.eye(m_n)[None]
             for a in range(0, h.shape[0], self.block):
-                hb = h[a:a + self.block].copy()
-                hh = np.conj(np.swapaxes(hb, 1, 2))                              # (B, M, P)
-                if self.regularization == "tikhonov":
-                    inv[a:a + self.block] = np.linalg.solve(hh @ hb + eps * eye, hh)
-                else:
-                    u_, sv, vh = np.linalg.svd(hb, full_matrices=False)
-                    keep = sv >= np.sqrt(self.epsilon) * sig_max
-                    sinv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
-                    inv[a:a + self.block] = np.conj(np.swapaxes(vh, 1, 2)) @ (sinv[:, :, None] *
-                                                                               np.conj(np.swapaxes(u_, 1, 2)))
+                u_, sv, vh = np.linalg.svd(h[a:a + self.block].copy(), full_matrices=False)
+                keep = sv >= np.sqrt(self.epsilon) * sig_max
+                sinv = np.where(keep, 1.0 / np.where(keep, sv, 1.0), 0.0)
+                inv[a:a + self.block] = np.conj(np.swapaxes(vh, 1, 2)) @ (sinv[:, :, None] *
+                                                                           np.conj(np.swapaxes(u_, 1, 2)))
         del h
         if band is not None:
             inv *= band_taper(f, band, self.taper_fraction)[:, None, None]
