@@ -34,10 +34,10 @@ On top of the FRF's secant update, the step is accelerated across tests (``depth
 ‖e_k − ΔE γ‖ and the next drive is u* + L(e*), u* = u_k − ΔU γ, e* = e_k − ΔE γ. γ is fitted
 per Hann window of ``window_s`` (50 % overlap, a partition of unity) and blended in time, so the
 extrapolation follows a plant whose local gain changes along the record (end stops engaging, a
-damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 85 tests over the 18
-cells instead of 108 without it, and no cell needing more.
+damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 84 tests over the 18
+cells; without it (``depth=0``) three cells do not reach −40 dB in 15 tests.
 
-The step itself is solved over the record (``cg_iter`` > 0, default 30): the regularized
+The step itself is solved over the record (``cg_iter`` > 0, default 10): the regularized
 frequency-domain inverse is the least-squares answer for an infinitely long record, and near the
 record's start its correction would need drive before t = 0 (it leads the error it corrects), which
 is cut off, so the error of the first second is corrected only in part at every test (measured on
@@ -144,8 +144,8 @@ class AdaptiveInverseFRF(UpdateLaw):
     block_fft : int or None
         Grid of the blocked form (None: ``max(2**15, 4 * taps)`` rounded to a fast FFT length).
     cg_iter : int
-        Conjugate-gradient iterations refining each step over the record (0: the frequency-domain
-        inverse alone). The blocked form (long records) takes the frequency-domain inverse alone
+        Preconditioned conjugate-gradient iterations refining each step over the record (default 10;
+        0: the frequency-domain inverse alone). The blocked form (long records) takes the frequency-domain inverse alone
         whatever ``cg_iter`` says: on records of many minutes the first second is a small share.
     on_rollback : {"learn", "forget"}
         What a test the loop rolls back leaves behind (:meth:`rejected`): its measurement, in Ĥ and
@@ -158,7 +158,7 @@ class AdaptiveInverseFRF(UpdateLaw):
     def __init__(self, step: float = 1.0, epsilon: float = 1e-6, band_hz="model", taper_fraction: float = 0.1,
                  update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1, depth: int = 5,
                  window_s: float | None = 4.0, blocked: bool | None = None, block_fft: int | None = None,
-                 cg_iter: int = 30, on_rollback: str = "learn"):
+                 cg_iter: int = 10, on_rollback: str = "learn"):
         super().__init__()
         self.step = check_step(step, self.name)
         for name, value, ok in (("epsilon", epsilon, epsilon > 0), ("taper_fraction", taper_fraction,
@@ -293,27 +293,51 @@ class AdaptiveInverseFRF(UpdateLaw):
         return np.fft.irfft(out, n=self.n_fft, axis=0)[:k]
 
     def _record_lsq(self, error, x):
-        """``cg_iter`` conjugate-gradient iterations on (Aᵀ A + λ) x = Aᵀ e, A = Ĥ B on the record, from ``x``.
+        """``cg_iter`` preconditioned conjugate-gradient iterations on (Aᵀ A + λ) x = Aᵀ e, A = Ĥ B on the
+        record, from ``x``; λ = ε · max|Ĥ|², the frequency-domain inverse's regularization.
 
-        λ = ε · max|Ĥ|², the frequency-domain inverse's regularization."""
+        The preconditioner is the normal operator's circulant approximation, per frequency
+        W² ĤᴴĤ + λ I (band weight W; the fades and the record's ends left out): the frequency-domain
+        inverse is its exact solve, so only what the record's ends change is left to iterate on
+        (circulant preconditioning of Toeplitz least squares, Strang 1986, T. Chan 1988). Measured:
+        10 iterations reach what 30 plain CG iterations did on the zoo and the MIMO cars, in 50
+        instead of 120 FFT round trips."""
         lam = self.epsilon * float(np.max(np.abs(self.h))) ** 2
+        w2 = self.weight ** 2
+        if self.h.shape[1:] == (1, 1):
+            den = w2 * np.abs(self.h[:, 0, 0]) ** 2 + lam
+
+            def precondition(v):
+                return np.fft.irfft(np.fft.rfft(v, n=self.n_fft, axis=0) / den[:, None], n=self.n_fft,
+                                    axis=0)[:v.shape[0]]
+        else:
+            hh = np.conj(np.swapaxes(self.h, 1, 2))
+            circulant = w2[:, None, None] * (hh @ self.h) + lam * np.eye(self.h.shape[2])[None]
+            del hh
+
+            def precondition(v):
+                spec = np.fft.rfft(v, n=self.n_fft, axis=0)
+                return np.fft.irfft(np.linalg.solve(circulant, spec[:, :, None])[:, :, 0], n=self.n_fft,
+                                    axis=0)[:v.shape[0]]
 
         def normal(v):
             return self._confine(self._through_model(self._through_model(self._confine(v)), adjoint=True),
                                  adjoint=True) + lam * v
 
         r = self._confine(self._through_model(error, adjoint=True), adjoint=True) - normal(x)
-        p = r.copy()
-        rr = float(np.vdot(r, r))
+        z = precondition(r)
+        p = z.copy()
+        rz = float(np.vdot(r, z))
         for _ in range(self.cg_iter):
-            if rr <= 0:
+            if rz <= 0:
                 break
             q = normal(p)
-            alpha = rr / float(np.vdot(p, q))
+            alpha = rz / float(np.vdot(p, q))
             x = x + alpha * p
             r = r - alpha * q
-            rr, rr_old = float(np.vdot(r, r)), rr
-            p = r + (rr / rr_old) * p
+            z = precondition(r)
+            rz, rz_old = float(np.vdot(r, z)), rz
+            p = z + (rz / rz_old) * p
         return x
 
     def _anderson(self, drive, error):
