@@ -34,7 +34,7 @@ On top of the FRF's secant update, the step is accelerated across tests (``depth
 ‖e_k − ΔE γ‖ and the next drive is u* + L(e*), u* = u_k − ΔU γ, e* = e_k − ΔE γ. γ is fitted
 per Hann window of ``window_s`` (50 % overlap, a partition of unity) and blended in time, so the
 extrapolation follows a plant whose local gain changes along the record (end stops engaging, a
-damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 84 tests over the 18
+damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 86 tests over the 18
 cells; without it (``depth=0``) three cells do not reach −40 dB in 15 tests.
 
 The step itself is solved over the record (``cg_iter`` > 0, default 10): the regularized
@@ -70,7 +70,7 @@ from ..errors import DfidConfigError
 from ..identify.excitation import check_band
 from ._blocks import block_grid, overlap_add, welch_sums
 from .base import UpdateLaw, check_step
-from .inverse_frf import InverseFRF, tikhonov_inverse
+from .inverse_frf import InverseFRF, largest_singular_value, tikhonov_inverse
 
 __all__ = ["AdaptiveInverseFRF"]
 
@@ -267,14 +267,18 @@ class AdaptiveInverseFRF(UpdateLaw):
 
     def _step_for(self, error):
         """β Δu: the regularized inverse step on the current Ĥ, in band, faded at the ends, refined over the
-        record by ``cg_iter`` conjugate-gradient iterations."""
+        record by ``cg_iter`` preconditioned conjugate-gradient iterations."""
         k = error.shape[0]
         if self.cg_iter == 0:
             du_f = self._inverse_step(np.fft.rfft(error, n=self.n_fft, axis=0)) * self.weight[:, None]
             return self.step * np.fft.irfft(du_f, n=self.n_fft, axis=0)[:k] * self.fade
-        x = np.fft.irfft(self._inverse_step(np.fft.rfft(error, n=self.n_fft, axis=0)), n=self.n_fft, axis=0)[:k]
-        x = self._record_lsq(error, x)
-        return self.step * self._confine(x)
+        return self.step * self._confine(self._record_lsq(error))
+
+    def _fft(self, x):
+        return sfft.rfft(x, n=self.n_fft, axis=0, workers=-1)
+
+    def _ifft(self, x, k):
+        return sfft.irfft(x, n=self.n_fft, axis=0, workers=-1)[:k]
 
     def _confine(self, x, adjoint=False):
         """B x: ``x`` (K, M) filtered by the band weight (zero phase) and faded at the record's ends; or Bᵀ x
@@ -282,43 +286,41 @@ class AdaptiveInverseFRF(UpdateLaw):
         k = x.shape[0]
         if adjoint:
             x = x * self.fade
-        out = np.fft.irfft(np.fft.rfft(x, n=self.n_fft, axis=0) * self.weight[:, None], n=self.n_fft, axis=0)[:k]
+        out = self._ifft(self._fft(x) * self.weight[:, None], k)
         return out if adjoint else out * self.fade
 
     def _through_model(self, du, adjoint=False):
         """Ĥ du on the record (K, M) → (K, P), or the adjoint Ĥᴴ applied to (K, P) → (K, M), truncated to K rows."""
-        k = du.shape[0]
-        spec = np.fft.rfft(du, n=self.n_fft, axis=0)
-        out = np.einsum("fpm,fp->fm", np.conj(self.h), spec) if adjoint else np.einsum("fpm,fm->fp", self.h, spec)
-        return np.fft.irfft(out, n=self.n_fft, axis=0)[:k]
+        spec = self._fft(du)[:, :, None]
+        out = (np.conj(np.swapaxes(self.h, 1, 2)) @ spec) if adjoint else (self.h @ spec)
+        return self._ifft(out[:, :, 0], du.shape[0])
 
-    def _record_lsq(self, error, x):
-        """``cg_iter`` preconditioned conjugate-gradient iterations on (Aᵀ A + λ) x = Aᵀ e, A = Ĥ B on the
-        record, from ``x``; λ = ε · max|Ĥ|², the frequency-domain inverse's regularization.
+    def _record_lsq(self, error):
+        """The drive change x (before B) from ``cg_iter`` preconditioned conjugate-gradient iterations on
+        (Aᵀ A + λ) x = Aᵀ e, A = Ĥ B on the record, started from the frequency-domain inverse;
+        λ = ε σ², the frequency-domain inverse's regularization (σ² = max|Ĥ|², or the largest singular
+        value squared for several channels).
 
         The preconditioner is the normal operator's circulant approximation, per frequency
-        W² ĤᴴĤ + λ I (band weight W; the fades and the record's ends left out): the frequency-domain
-        inverse is its exact solve, so only what the record's ends change is left to iterate on
+        (W² ĤᴴĤ + λ I)⁻¹ (band weight W; the fades and the record's ends left out): with W = 1 it is the
+        frequency-domain inverse, so only what the record's ends change is left to iterate on
         (circulant preconditioning of Toeplitz least squares, Strang 1986, T. Chan 1988). Measured:
         10 iterations reach what 30 plain CG iterations did on the zoo and the MIMO cars, in 50
         instead of 120 FFT round trips."""
-        lam = self.epsilon * float(np.max(np.abs(self.h))) ** 2
-        w2 = self.weight ** 2
-        if self.h.shape[1:] == (1, 1):
-            den = w2 * np.abs(self.h[:, 0, 0]) ** 2 + lam
+        k = error.shape[0]
+        siso = self.h.shape[1:] == (1, 1)
+        sig2 = float(np.max(np.abs(self.h[:, 0, 0]) ** 2)) if siso else largest_singular_value(self.h, 4096) ** 2
+        lam = self.epsilon * sig2
+        hh = np.conj(np.swapaxes(self.h, 1, 2))                                 # (F, M, P)
+        gram = hh @ self.h                                                      # (F, M, M)
+        eye = np.eye(self.h.shape[2])[None]
+        start = np.linalg.solve(gram + lam * eye, hh @ self._fft(error)[:, :, None])[:, :, 0]
+        x = self._ifft(start, k)                                                # the frequency-domain inverse
+        circulant_inv = np.linalg.inv(self.weight[:, None, None] ** 2 * gram + lam * eye)
+        del gram, hh, start
 
-            def precondition(v):
-                return np.fft.irfft(np.fft.rfft(v, n=self.n_fft, axis=0) / den[:, None], n=self.n_fft,
-                                    axis=0)[:v.shape[0]]
-        else:
-            hh = np.conj(np.swapaxes(self.h, 1, 2))
-            circulant = w2[:, None, None] * (hh @ self.h) + lam * np.eye(self.h.shape[2])[None]
-            del hh
-
-            def precondition(v):
-                spec = np.fft.rfft(v, n=self.n_fft, axis=0)
-                return np.fft.irfft(np.linalg.solve(circulant, spec[:, :, None])[:, :, 0], n=self.n_fft,
-                                    axis=0)[:v.shape[0]]
+        def precondition(v):
+            return self._ifft((circulant_inv @ self._fft(v)[:, :, None])[:, :, 0], k)
 
         def normal(v):
             return self._confine(self._through_model(self._through_model(self._confine(v)), adjoint=True),
