@@ -44,9 +44,9 @@ is cut off, so the error of the first second is corrected only in part at every 
 the half car: 29 % of the correction for an error in the first second falls before t = 0, and that
 second then holds most of the error; see README). The step is therefore refined by conjugate
 gradients on ``min ‖e − Ĥ B x‖² + ε σ² ‖x‖²`` with the drive change ``B x`` confined to the record,
-the band and the fades, started from the frequency-domain inverse (each iteration: two passes
-through Ĥ and the band filter, by FFT) — the norm-optimal step of ILC (Amann, Owens & Rogers 1996)
-on the secant-updated model.
+the band and the fades, started from and preconditioned by the frequency-domain inverse (each
+iteration: two passes through Ĥ and the band filter and one through the preconditioner, by FFT) —
+the norm-optimal step of ILC (Amann, Owens & Rogers 1996) on the secant-updated model.
 
 Long records (rig-sized problems: tens of minutes × many channels) use the *blocked* form
 (``blocked=None``: automatically when the padded record would need more than four times the
@@ -145,8 +145,9 @@ class AdaptiveInverseFRF(UpdateLaw):
         Grid of the blocked form (None: ``max(2**15, 4 * taps)`` rounded to a fast FFT length).
     cg_iter : int
         Preconditioned conjugate-gradient iterations refining each step over the record (default 10;
-        0: the frequency-domain inverse alone). The blocked form (long records) takes the frequency-domain inverse alone
-        whatever ``cg_iter`` says: on records of many minutes the first second is a small share.
+        0: the frequency-domain inverse alone). The blocked form (long records) takes the
+        frequency-domain inverse alone whatever ``cg_iter`` says: on records of many minutes the
+        first second is a small share.
     on_rollback : {"learn", "forget"}
         What a test the loop rolls back leaves behind (:meth:`rejected`): its measurement, in Ĥ and
         in the Anderson step's past tests (default), or nothing.
