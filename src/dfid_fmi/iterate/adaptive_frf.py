@@ -372,6 +372,8 @@ class AdaptiveInverseFRF(UpdateLaw):
         self._past_u[slot] = drive
         self._past_e[slot] = error
         self._slots.append(slot)
+        if self.is_blocked:          # the blocked secant's "last test": views of the stored (float32) copy
+            self.previous = (self._past_u[slot], self._past_e[slot])
 
     def rejected(self, drive, error):
         """A test the loop rolled back is still a measurement of the plant: with ``on_rollback="learn"``
@@ -387,8 +389,6 @@ class AdaptiveInverseFRF(UpdateLaw):
             self._learn(drive, error)
         if self.depth:
             self._remember(drive, error)
-            if self.is_blocked:
-                self.previous = (self._past_u[self._slots[-1]], self._past_e[self._slots[-1]])
 
     def _learn(self, drive, error):
         """The secant update of Ĥ from the last test to this one (exact form)."""
@@ -415,8 +415,7 @@ class AdaptiveInverseFRF(UpdateLaw):
         self._blocked_learn(drive, error)
         if self.depth == 0:
             return self._blocked_step(error)
-        u_star, e_star = self._anderson(drive, error)
-        self.previous = (self._past_u[self._slots[-1]], self._past_e[self._slots[-1]])   # views: this test
+        u_star, e_star = self._anderson(drive, error)                          # sets previous: this test
         if u_star is drive:                                                     # no past test yet
             return self._blocked_step(error)
         u_star -= drive                                                         # in place: rig-sized arrays
