@@ -46,7 +46,7 @@ def test_bad_update_option():
 
 def test_the_windowed_anderson_acceleration_saves_tests_on_a_nonlinear_plant():
     """Quarter car on a pad (bump stop, asymmetric damper), identified as `dfid run` does: with the
-    acceleration (default depth 5) fewer tests to -40 dB than the secant update alone (measured 8 vs 12)."""
+    acceleration (default depth 5) fewer tests to -40 dB than the secant update alone (measured 6 vs 11)."""
     from dfid_fmi.spec import IdentificationSpec, identify_model
     from dfid_fmi.zoo import zoo_rig, zoo_targets
 
@@ -176,3 +176,53 @@ def test_laws_that_do_not_learn_forget_on_rollback():
     law = Probe()
     law.rejected(np.zeros((4, 1)), np.zeros((4, 1)))
     assert law.forgot == 1 and not law.scale_recovers
+
+
+# --------------------------------------------------------------------------- regularization relaxed where confirmed
+
+def test_the_regularization_relaxes_where_the_tests_confirm_the_model(linear_rig, model):
+    # a target with content to 150 Hz, where the suspension's gain is 60-70 dB below its peak: a fixed
+    # epsilon = 1e-6 under-corrects there at every test even though the model is exact
+    from dfid_fmi.identify.excitation import band_limited_noise
+
+    target = linear_rig.play(band_limited_noise(4.0, model.step_size, (0.0, 150.0), 1.0, seed=1))
+    laws = {r: AdaptiveInverseFRF(relax_epsilon=r) for r in (False, True)}
+    nee = {r: run_dfid(linear_rig, target, law, model=model, max_iter=3, threshold_db=-300,
+                       threshold_on="nee_dyn").log["nee_dyn_db"].to_numpy() for r, law in laws.items()}
+    assert nee[True][1] == nee[False][1]                # the first step: nothing measured yet, the same step
+    assert nee[True][3] < nee[False][3] - 20            # measured -94 against -61 dB
+    law = laws[True]
+    sig2 = law._sigma2()
+    assert np.all(law._regularization(sig2) <= law.epsilon * sig2)     # never more regularization than epsilon's
+    f = np.fft.rfftfreq(law.n_fft, model.step_size)
+    confirmed = law.model_error2[(f > 1) & (f < 100)]
+    assert np.median(confirmed) < 1e-2                  # the exact model predicted the change to 10 % (measured 4 %)
+
+
+def test_relax_epsilon_option_is_checked_and_described(model, target):
+    from dfid_fmi.errors import DfidConfigError
+
+    with pytest.raises(DfidConfigError, match="relax_epsilon"):
+        AdaptiveInverseFRF(relax_epsilon="yes")
+    law = AdaptiveInverseFRF(relax_epsilon=False)
+    law.setup(model, target)
+    assert law.describe()["relax_epsilon"] is False
+
+
+def test_the_secant_smoothing_narrows_at_low_frequency(model):
+    # a gain that grows as f^2 (no static gain): on a 20 s record a window of constant width (0.5 Hz) at
+    # 0.1 Hz averages it over 0 - 0.35 Hz and overstates it 3-fold; the narrowed window keeps it within 5 %
+    law = AdaptiveInverseFRF(smooth_hz=0.5)
+    law.setup(model, np.zeros((int(20.0 / model.step_size), 1)))
+    df = 1.0 / (law.n_fft * model.step_size)
+    f = np.arange(law.h.shape[0]) * df
+    gain = f ** 2
+    i = int(round(0.1 / df))
+    assert law.smooth_bins >= 15                        # the constant window is many bins wide at this grid
+    from scipy.ndimage import uniform_filter1d
+
+    assert uniform_filter1d(gain, law.smooth_bins)[i] > 2 * gain[i]
+    assert abs(law._smooth(gain)[i] / gain[i] - 1) < 0.05
+    assert np.array_equal(law._smooth(gain)[-100:], uniform_filter1d(gain, law.smooth_bins)[-100:])
+    z = gain * (1 + 2j)
+    assert np.allclose(law._smooth(z), law._smooth(gain) * (1 + 2j))

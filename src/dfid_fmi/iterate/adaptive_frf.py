@@ -11,8 +11,10 @@ the tests carried little drive change,
 
     Ĥ = (Σ ΔY ΔUᴴ + λ Ĥ₀)(Σ ΔU ΔUᴴ + λ I)⁻¹,
 
-with the sums smoothed over neighbouring bins (0.5 Hz) so a bin is not fitted to noise, and
-λ = 1e-3 of the largest smoothed ΣΔU ΔUᴴ. ``update="broyden"`` is the rank-one secant update of
+with the sums smoothed over neighbouring bins (0.5 Hz, narrowing to half the frequency below
+1 Hz, so a gain that grows from zero — a plant with no static gain — is not averaged over a window
+wider than the frequency) so a bin is not fitted to noise, and λ = 1e-3 of the largest smoothed
+ΣΔU ΔUᴴ. ``update="broyden"`` is the rank-one secant update of
 Broyden (1965) from the last pair only, ``Ĥ ← Ĥ + (ΔY − Ĥ ΔU) ΔUᴴ / (ΔUᴴ ΔU + δ)`` (the least-squares
 form generalizes it to all pairs, as in multi-secant quasi-Newton methods). Correcting the model
 from the rig's own measured responses during iteration is the "internal model update" of the
@@ -47,6 +49,13 @@ gradients on ``min ‖e − Ĥ B x‖² + ε σ² ‖x‖²`` with the drive cha
 the band and the fades, started from and preconditioned by the frequency-domain inverse (each
 iteration: two passes through Ĥ and the band filter and one through the preconditioner, by FFT) —
 the norm-optimal step of ILC (Amann, Owens & Rogers 1996) on the secant-updated model.
+
+The regularization is relaxed per frequency once a test has measured the model's error
+(``relax_epsilon``, default True): λ(f) = min(ε σ², |Ĥ(f)|² δ(f)²), δ(f) the relative error of
+Ĥ's prediction of the response to the last drive change. With a model error of relative size δ,
+(1 + δ²)⁻¹ Ĥ⁻¹ is the minimum-mean-square step, and ε σ² caps it where the rig has not confirmed
+the model (measured: the broadband half car, whose content lies up to 67 dB below the peak gain,
+3 tests instead of 5; the SISO zoo unchanged).
 
 Long records (rig-sized problems: tens of minutes × many channels) use the *blocked* form
 (``blocked=None``: automatically when the padded record would need more than four times the
@@ -131,7 +140,9 @@ class AdaptiveInverseFRF(UpdateLaw):
         identified FRF where the tests carried little drive change (a multi-secant update);
         ``"none"``: a plain inverse FRF with the padding, band and edge fixes.
     smooth_hz : float
-        Width of the frequency smoothing of the secant update [Hz].
+        Width of the frequency smoothing of the secant update [Hz]; below ``2 * smooth_hz`` the window
+        narrows to half the frequency (at least 3 bins), so a gain that changes fast at low frequency
+        (a plant with no static gain: ∝ f²) is not averaged over a window wider than the frequency.
     edge_s : float
         Fade-in (and fade-out) of the correction at the record's ends [s].
     depth : int
@@ -151,6 +162,12 @@ class AdaptiveInverseFRF(UpdateLaw):
     on_rollback : {"learn", "forget"}
         What a test the loop rolls back leaves behind (:meth:`rejected`): its measurement, in Ĥ and
         in the Anderson step's past tests (default), or nothing.
+    relax_epsilon : bool
+        Relax the regularization, per frequency, to the model error the last test measured (default
+        True): λ(f) = min(ε σ², |Ĥ(f)|² δ(f)²), δ(f) the relative error of Ĥ's prediction of the last
+        drive change's response (smoothed like the secant sums), so the step never regularizes more
+        than ε says, and inverts fully where the rig has confirmed the model. False: λ = ε σ² at every
+        frequency. The blocked form keeps λ = ε σ².
     """
 
     name = "adaptive-frf"
@@ -159,7 +176,7 @@ class AdaptiveInverseFRF(UpdateLaw):
     def __init__(self, step: float = 1.0, epsilon: float = 1e-6, band_hz="model", taper_fraction: float = 0.1,
                  update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1, depth: int = 5,
                  window_s: float | None = 4.0, blocked: bool | None = None, block_fft: int | None = None,
-                 cg_iter: int = 10, on_rollback: str = "learn"):
+                 cg_iter: int = 10, on_rollback: str = "learn", relax_epsilon: bool = True):
         super().__init__()
         self.step = check_step(step, self.name)
         for name, value, ok in (("epsilon", epsilon, epsilon > 0), ("taper_fraction", taper_fraction,
@@ -195,6 +212,10 @@ class AdaptiveInverseFRF(UpdateLaw):
             raise DfidConfigError(f"adaptive-frf: on_rollback must be 'learn' or 'forget', got {on_rollback!r}",
                                   field="on_rollback")
         self.on_rollback = on_rollback
+        if relax_epsilon not in (True, False):
+            raise DfidConfigError(f"adaptive-frf: relax_epsilon must be True or False, got {relax_epsilon!r}",
+                                  field="relax_epsilon")
+        self.relax_epsilon = bool(relax_epsilon)
 
     def _setup(self, model, target):
         k = target.shape[0]
@@ -212,6 +233,11 @@ class AdaptiveInverseFRF(UpdateLaw):
         self.weight = np.ones_like(f) if band is None else _inner_taper(f, band, self.taper_fraction)
         self.band_used_hz = band
         self.smooth_bins = max(1, int(round(self.smooth_hz * self.n_fft * model.step_size)))
+        # below 2·smooth_hz the window narrows to half the frequency (constant relative bandwidth, at least
+        # 3 bins): a 0.5 Hz window at 0.2 Hz averages a gain that varies ~100-fold over it (no static gain)
+        half = np.minimum(self.smooth_bins, np.maximum(3, np.round(0.5 * np.arange(self.h.shape[0])))).astype(np.int64) // 2
+        low = np.arange(int(np.count_nonzero(2 * half + 1 < self.smooth_bins)))     # a prefix: half grows with f
+        self._narrow = (np.clip(low - half[low], 0, None), low + half[low] + 1)
         inside = np.nonzero(self.weight > 0)[0]                       # blocked secant sums: the band + smoothing
         self._secant_bins = int(inside[-1]) + 1 + 2 * self.smooth_bins if inside.size else 1
         n_edge = min(int(round(self.edge_s / model.step_size)), k // 4)
@@ -231,6 +257,7 @@ class AdaptiveInverseFRF(UpdateLaw):
         self.target = target
         self.previous = None          # (U, Y) spectra of the last test; blocked: its (drive, error), float32
         self.updates = 0
+        self.model_error2 = None      # δ(f)²: Ĥ's relative prediction error on the last drive change (exact form)
         self.h0 = self.h.copy()
         self.syu = np.zeros_like(self.h)                                        # Σ ΔY ΔUᴴ (F, P, M)
         self.suu = np.zeros((self.h.shape[0], self.h.shape[2], self.h.shape[2]), dtype=complex)   # Σ ΔU ΔUᴴ
@@ -250,9 +277,19 @@ class AdaptiveInverseFRF(UpdateLaw):
         self.updates += 1
 
     def _smooth(self, a):
+        """Moving average over frequency: ``smooth_bins`` wide, narrowing to half the frequency below
+        2·smooth_hz (at least 3 bins; see the ``smooth_hz`` parameter)."""
         if self.smooth_bins <= 1:
             return a
-        return uniform_filter1d(a.real, self.smooth_bins, axis=0) + 1j * uniform_filter1d(a.imag, self.smooth_bins, axis=0)
+        if np.iscomplexobj(a):
+            return self._smooth(a.real) + 1j * self._smooth(a.imag)
+        out = uniform_filter1d(a, self.smooth_bins, axis=0)
+        lo, hi = self._narrow
+        if lo.size:                                     # the low bins: a window of constant relative width
+            c = np.zeros((hi[-1] + 1,) + a.shape[1:])
+            np.cumsum(a[:hi[-1]], axis=0, out=c[1:])
+            out[:lo.size] = (c[hi] - c[lo]) / (hi - lo).reshape((-1,) + (1,) * (a.ndim - 1))
+        return out
 
     def _least_squares(self, du, dy):
         """Ĥ = (Σ ΔY ΔUᴴ + λ Ĥ₀)(Σ ΔU ΔUᴴ + λ I)⁻¹ over every pair so far, smoothed over frequency."""
@@ -266,12 +303,27 @@ class AdaptiveInverseFRF(UpdateLaw):
             return tikhonov_inverse(self.h, self.epsilon)[:, :, 0] * e_f
         return np.einsum("fmp,fp->fm", tikhonov_inverse(self.h, self.epsilon, block=4096), e_f)
 
+    def _sigma2(self) -> float:
+        """σ²: max |Ĥ|², or the largest singular value squared for several channels."""
+        if self.h.shape[1:] == (1, 1):
+            return float(np.max(np.abs(self.h[:, 0, 0]) ** 2))
+        return largest_singular_value(self.h, 4096) ** 2
+
+    def _relaxed_inverse_step(self, e_f):
+        """(ĤᴴĤ + λ(f) I)⁻¹ Ĥᴴ E with the relaxed, per-frequency λ."""
+        lam = self._regularization(self._sigma2())
+        hh = np.conj(np.swapaxes(self.h, 1, 2))
+        eye = np.eye(self.h.shape[2])[None]
+        return np.linalg.solve(hh @ self.h + lam[:, None, None] * eye, hh @ e_f[:, :, None])[:, :, 0]
+
     def _step_for(self, error):
         """β Δu: the regularized inverse step on the current Ĥ, in band, faded at the ends, refined over the
         record by ``cg_iter`` preconditioned conjugate-gradient iterations."""
         k = error.shape[0]
         if self.cg_iter == 0:
-            du_f = self._inverse_step(np.fft.rfft(error, n=self.n_fft, axis=0)) * self.weight[:, None]
+            e_f = np.fft.rfft(error, n=self.n_fft, axis=0)
+            du_f = (self._inverse_step(e_f) if not self.relax_epsilon or self.model_error2 is None
+                    else self._relaxed_inverse_step(e_f)) * self.weight[:, None]
             return self.step * np.fft.irfft(du_f, n=self.n_fft, axis=0)[:k] * self.fade
         return self.step * self._confine(self._record_lsq(error))
 
@@ -300,32 +352,36 @@ class AdaptiveInverseFRF(UpdateLaw):
         """The drive change x (before B) from ``cg_iter`` preconditioned conjugate-gradient iterations on
         (Aᵀ A + λ) x = Aᵀ e, A = Ĥ B on the record, started from the frequency-domain inverse;
         λ = ε σ², the frequency-domain inverse's regularization (σ² = max|Ĥ|², or the largest singular
-        value squared for several channels).
+        value squared for several channels), or once relaxed (``relax_epsilon``) λ(f) per frequency,
+        a zero-phase filter on the record.
 
         The preconditioner is the normal operator's circulant approximation, per frequency
-        (W² ĤᴴĤ + λ I)⁻¹ (band weight W; the fades and the record's ends left out): with W = 1 it is the
+        (W² ĤᴴĤ + λ I)⁻¹ (band weight W, λ per frequency when relaxed; the fades and the record's ends left out): with W = 1 it is the
         frequency-domain inverse, so only what the record's ends change is left to iterate on
         (circulant preconditioning of Toeplitz least squares, Strang 1986, T. Chan 1988). Measured:
         10 iterations reach what 30 plain CG iterations did on the zoo and the MIMO cars, in 50
         instead of 120 FFT round trips."""
         k = error.shape[0]
-        siso = self.h.shape[1:] == (1, 1)
-        sig2 = float(np.max(np.abs(self.h[:, 0, 0]) ** 2)) if siso else largest_singular_value(self.h, 4096) ** 2
-        lam = self.epsilon * sig2
+        lam = self._regularization(self._sigma2())                              # scalar, or (F,) once relaxed
+        per_bin = np.ndim(lam) > 0
+        lam_b = lam[:, None, None] if per_bin else lam
         hh = np.conj(np.swapaxes(self.h, 1, 2))                                 # (F, M, P)
         gram = hh @ self.h                                                      # (F, M, M)
         eye = np.eye(self.h.shape[2])[None]
-        start = np.linalg.solve(gram + lam * eye, hh @ self._fft(error)[:, :, None])[:, :, 0]
+        start = np.linalg.solve(gram + lam_b * eye, hh @ self._fft(error)[:, :, None])[:, :, 0]
         x = self._ifft(start, k)                                                # the frequency-domain inverse
-        circulant_inv = np.linalg.inv(self.weight[:, None, None] ** 2 * gram + lam * eye)
+        circulant_inv = np.linalg.inv(self.weight[:, None, None] ** 2 * gram + lam_b * eye)
         del gram, hh, start
 
         def precondition(v):
             return self._ifft((circulant_inv @ self._fft(v)[:, :, None])[:, :, 0], k)
 
+        def penalty(v):             # λ x, or the per-frequency λ(f) as a zero-phase filter on the record
+            return self._ifft(lam[:, None] * self._fft(v), k) if per_bin else lam * v
+
         def normal(v):
             return self._confine(self._through_model(self._through_model(self._confine(v)), adjoint=True),
-                                 adjoint=True) + lam * v
+                                 adjoint=True) + penalty(v)
 
         r = self._confine(self._through_model(error, adjoint=True), adjoint=True) - normal(x)
         z = precondition(r)
@@ -395,10 +451,31 @@ class AdaptiveInverseFRF(UpdateLaw):
         response = self.target - error
         u_f = np.fft.rfft(drive, n=self.n_fft, axis=0)
         y_f = np.fft.rfft(response, n=self.n_fft, axis=0)
-        if self.update != "none" and self.previous is not None:
-            update = self._secant if self.update == "broyden" else self._least_squares
-            update(u_f - self.previous[0], y_f - self.previous[1])
+        if self.previous is not None:
+            du, dy = u_f - self.previous[0], y_f - self.previous[1]
+            if self.relax_epsilon:
+                self._measure_model_error(du, dy)
+            if self.update != "none":
+                (self._secant if self.update == "broyden" else self._least_squares)(du, dy)
         self.previous = (u_f, y_f)
+
+    def _measure_model_error(self, du, dy):
+        """δ(f)² = S|ΔY − Ĥ ΔU|² / S|Ĥ ΔU|² (S: the secant's frequency smoothing, sums over the outputs): how
+        far the current Ĥ (before it learns from this pair) mispredicted the response to the last drive change."""
+        predicted = (self.h @ du[:, :, None])[:, :, 0]
+        miss = self._smooth(np.sum(np.abs(dy - predicted) ** 2, axis=1))
+        said = self._smooth(np.sum(np.abs(predicted) ** 2, axis=1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.model_error2 = np.where(said > 0, miss / said, np.inf)
+
+    def _regularization(self, sig2: float):
+        """λ: ε σ², or per frequency min(ε σ², |Ĥ|² δ²) once a test has measured δ (``relax_epsilon``);
+        |Ĥ|² is the mean squared singular value, ‖Ĥ‖²_F / min(M, P)."""
+        lam = self.epsilon * sig2
+        if not self.relax_epsilon or self.model_error2 is None:
+            return lam
+        gain2 = np.sum(np.abs(self.h) ** 2, axis=(1, 2)) / min(self.h.shape[1:])
+        return np.minimum(lam, gain2 * self.model_error2)
 
     def correction(self, drive, error):
         if self.is_blocked:
@@ -472,7 +549,7 @@ class AdaptiveInverseFRF(UpdateLaw):
                 "update": self.update, "smooth_hz": self.smooth_hz, "edge_s": self.edge_s, "depth": self.depth,
                 "window_s": self.window_s, "form": "blocked" if getattr(self, "is_blocked", False) else "exact",
                 "fft_points": int(getattr(self, "n_fft", 0)), "cg_iter": self.cg_iter,
-                "on_rollback": self.on_rollback,
+                "on_rollback": self.on_rollback, "relax_epsilon": self.relax_epsilon,
                 "secant_updates": int(getattr(self, "updates", 0))}
 
 
