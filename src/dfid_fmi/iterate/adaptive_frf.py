@@ -376,12 +376,15 @@ class AdaptiveInverseFRF(UpdateLaw):
         def precondition(v):
             return self._ifft((circulant_inv @ self._fft(v)[:, :, None])[:, :, 0], k)
 
-        def penalty(v):             # λ x, or the per-frequency λ(f) as a zero-phase filter on the record
-            return self._ifft(lam[:, None] * self._fft(v), k) if per_bin else lam * v
-
         def normal(v):
-            return self._confine(self._through_model(self._through_model(self._confine(v)), adjoint=True),
-                                 adjoint=True) + penalty(v)
+            if not per_bin:
+                return self._confine(self._through_model(self._through_model(self._confine(v)), adjoint=True),
+                                     adjoint=True) + lam * v
+            # λ(f) as a zero-phase filter on the record, summed with Bᵀ's band filter before one inverse FFT
+            v_f = self._fft(v)
+            z = self._through_model(self._through_model(self._ifft(v_f * self.weight[:, None], k) * self.fade),
+                                    adjoint=True)
+            return self._ifft(self._fft(z * self.fade) * self.weight[:, None] + lam[:, None] * v_f, k)
 
         r = self._confine(self._through_model(error, adjoint=True), adjoint=True) - normal(x)
         z = precondition(r)
