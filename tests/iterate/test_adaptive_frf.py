@@ -226,3 +226,19 @@ def test_the_secant_smoothing_narrows_at_low_frequency(model):
     assert np.array_equal(law._smooth(gain)[-100:], uniform_filter1d(gain, law.smooth_bins)[-100:])
     z = gain * (1 + 2j)
     assert np.allclose(law._smooth(z), law._smooth(gain) * (1 + 2j))
+
+
+def test_after_a_rollback_the_model_error_is_the_rolled_back_tests(linear_rig, model, target):
+    # the pair (rolled-back test -> best) is the rolled-back pair reversed, which Ĥ has just learned: its
+    # "prediction" would confirm the model and relax the regularization right after a failure
+    wrong = _scaled(model, 0.25)
+    law = AdaptiveInverseFRF()
+    law.setup(wrong, target)
+    zero = np.zeros_like(target)
+    drive = law.correction(zero, target)
+    law.rejected(drive, target - linear_rig.play(drive))
+    measured = law.model_error2.copy()
+    f = np.fft.rfftfreq(law.n_fft, model.step_size)
+    assert np.median(measured[(f > 0.5) & (f < 4)]) > 4          # Ĥ at 1/4 of the gain: mispredicted 3-fold
+    law.correction(zero, target - linear_rig.play(zero))         # the loop goes on from the best drive
+    assert np.array_equal(law.model_error2, measured)

@@ -167,7 +167,8 @@ class AdaptiveInverseFRF(UpdateLaw):
         True): λ(f) = min(ε σ², |Ĥ(f)|² δ(f)²), δ(f) the relative error of Ĥ's prediction of the last
         drive change's response (smoothed like the secant sums), so the step never regularizes more
         than ε says, and inverts fully where the rig has confirmed the model. False: λ = ε σ² at every
-        frequency. The blocked form keeps λ = ε σ².
+        frequency. The blocked form keeps λ = ε σ². After a rollback, the pair back to the best drive (the
+        rolled-back pair reversed, which Ĥ has just learned) is not taken as a measurement of δ.
     """
 
     name = "adaptive-frf"
@@ -258,6 +259,7 @@ class AdaptiveInverseFRF(UpdateLaw):
         self.previous = None          # (U, Y) spectra of the last test; blocked: its (drive, error), float32
         self.updates = 0
         self.model_error2 = None      # δ(f)²: Ĥ's relative prediction error on the last drive change (exact form)
+        self._reverse_next = False    # the next secant pair reverses one Ĥ has learned (after a rollback)
         self.h0 = self.h.copy()
         self.syu = np.zeros_like(self.h)                                        # Σ ΔY ΔUᴴ (F, P, M)
         self.suu = np.zeros((self.h.shape[0], self.h.shape[2], self.h.shape[2]), dtype=complex)   # Σ ΔU ΔUᴴ
@@ -446,6 +448,7 @@ class AdaptiveInverseFRF(UpdateLaw):
             self._blocked_learn(drive, error)
         else:
             self._learn(drive, error)
+            self._reverse_next = True     # the next pair (rolled-back test -> best) is this one reversed
         if self.depth:
             self._remember(drive, error)
 
@@ -456,11 +459,12 @@ class AdaptiveInverseFRF(UpdateLaw):
         y_f = np.fft.rfft(response, n=self.n_fft, axis=0)
         if self.previous is not None:
             du, dy = u_f - self.previous[0], y_f - self.previous[1]
-            if self.relax_epsilon:
+            if self.relax_epsilon and not self._reverse_next:   # a pair Ĥ has learned says nothing of its error
                 self._measure_model_error(du, dy)
             if self.update != "none":
                 (self._secant if self.update == "broyden" else self._least_squares)(du, dy)
         self.previous = (u_f, y_f)
+        self._reverse_next = False
 
     def _measure_model_error(self, du, dy):
         """δ(f)² = S|ΔY − Ĥ ΔU|² / S|Ĥ ΔU|² (S: the secant's frequency smoothing, sums over the outputs): how
