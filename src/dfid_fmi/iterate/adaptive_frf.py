@@ -236,7 +236,8 @@ class AdaptiveInverseFRF(UpdateLaw):
         self.smooth_bins = max(1, int(round(self.smooth_hz * self.n_fft * model.step_size)))
         # below 2·smooth_hz the window narrows to half the frequency (constant relative bandwidth, at least
         # 3 bins): a 0.5 Hz window at 0.2 Hz averages a gain that varies ~100-fold over it (no static gain)
-        half = np.minimum(self.smooth_bins, np.maximum(3, np.round(0.5 * np.arange(self.h.shape[0])))).astype(np.int64) // 2
+        width = np.minimum(self.smooth_bins, np.maximum(3, np.round(0.5 * np.arange(self.h.shape[0]))))
+        half = width.astype(np.int64) // 2
         low = np.arange(int(np.count_nonzero(2 * half + 1 < self.smooth_bins)))     # a prefix: half grows with f
         self._narrow = (np.clip(low - half[low], 0, None), low + half[low] + 1)
         inside = np.nonzero(self.weight > 0)[0]                       # blocked secant sums: the band + smoothing
@@ -358,8 +359,9 @@ class AdaptiveInverseFRF(UpdateLaw):
         a zero-phase filter on the record.
 
         The preconditioner is the normal operator's circulant approximation, per frequency
-        (W² ĤᴴĤ + λ I)⁻¹ (band weight W, λ per frequency when relaxed; the fades and the record's ends left out): with W = 1 it is the
-        frequency-domain inverse, so only what the record's ends change is left to iterate on
+        (W² ĤᴴĤ + λ I)⁻¹ (band weight W, λ per frequency when relaxed; the fades and the record's ends
+        left out): with W = 1 it is the frequency-domain inverse, so only what the record's ends change
+        is left to iterate on
         (circulant preconditioning of Toeplitz least squares, Strang 1986, T. Chan 1988). Measured:
         10 iterations reach what 30 plain CG iterations did on the zoo and the MIMO cars, in 50
         instead of 120 FFT round trips."""
