@@ -312,9 +312,8 @@ class AdaptiveInverseFRF(UpdateLaw):
             return float(np.max(np.abs(self.h[:, 0, 0]) ** 2))
         return largest_singular_value(self.h, 4096) ** 2
 
-    def _relaxed_inverse_step(self, e_f):
-        """(ĤᴴĤ + λ(f) I)⁻¹ Ĥᴴ E with the relaxed, per-frequency λ."""
-        lam = self._regularization(self._sigma2())
+    def _relaxed_inverse_step(self, e_f, lam):
+        """(ĤᴴĤ + λ(f) I)⁻¹ Ĥᴴ E with the relaxed, per-frequency λ (F,)."""
         hh = np.conj(np.swapaxes(self.h, 1, 2))
         eye = np.eye(self.h.shape[2])[None]
         return np.linalg.solve(hh @ self.h + lam[:, None, None] * eye, hh @ e_f[:, :, None])[:, :, 0]
@@ -325,8 +324,9 @@ class AdaptiveInverseFRF(UpdateLaw):
         k = error.shape[0]
         if self.cg_iter == 0:
             e_f = np.fft.rfft(error, n=self.n_fft, axis=0)
-            du_f = (self._inverse_step(e_f) if not self.relax_epsilon or self.model_error2 is None
-                    else self._relaxed_inverse_step(e_f)) * self.weight[:, None]
+            lam = self._regularization(self._sigma2())                          # scalar, or (F,) once relaxed
+            du_f = (self._relaxed_inverse_step(e_f, lam) if np.ndim(lam) else self._inverse_step(e_f)) \
+                * self.weight[:, None]
             return self.step * np.fft.irfft(du_f, n=self.n_fft, axis=0)[:k] * self.fade
         return self.step * self._confine(self._record_lsq(error))
 
