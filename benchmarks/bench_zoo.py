@@ -46,14 +46,19 @@ def _identify(rig, target):
 
 
 def _law_options(items) -> dict:
-    """``LAW:OPTION=VALUE`` items -> {law: {option: value}}."""
+    """``LAW:OPTION=VALUE`` items -> {law: {option: value}} (VALUE a Python literal, else the word itself:
+    ``adaptive-frf:pair_weight=power``)."""
     import ast
 
     out: dict = {}
     for item in items or []:
         law, rest = item.split(":", 1)
         key, value = rest.split("=", 1)
-        out.setdefault(law, {})[key] = ast.literal_eval(value)
+        try:
+            parsed = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            parsed = value
+        out.setdefault(law, {})[key] = parsed
     return out
 
 

@@ -145,7 +145,7 @@ def _damage(a, m):
     return _rainflow(a, np.empty((1, 4)), m, False)[1]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _damage_columns(x, m):
     out = np.zeros(x.shape[1])
     for j in range(x.shape[1]):
@@ -155,7 +155,7 @@ def _damage_columns(x, m):
 
 
 def pseudo_damage_columns(x, exponent: float = 5.0) -> np.ndarray:
-    """:func:`pseudo_damage` of every column of ``x`` (K, P), one compiled loop over the columns (serial: numba's parallel loops run Python code at every call, where Ctrl-C has to wait)."""
+    """:func:`pseudo_damage` of every column of ``x`` (K, P), one compiled loop over the columns (serial: numba's parallel loops run Python code at every call, where Ctrl-C has to wait; it releases the GIL, so other work can run beside it in threads)."""
     return _damage_columns(np.asarray(_as2d(x), dtype=np.float64), float(exponent))
 
 

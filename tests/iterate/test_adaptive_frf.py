@@ -242,3 +242,44 @@ def test_after_a_rollback_the_model_error_is_the_rolled_back_tests(linear_rig, m
     assert np.median(measured[(f > 0.5) & (f < 4)]) > 4          # Ĥ at 1/4 of the gain: mispredicted 3-fold
     law.correction(zero, target - linear_rig.play(zero))         # the loop goes on from the best drive
     assert np.array_equal(law.model_error2, measured)
+
+
+# --------------------------------------------------------------------------- how the secant pairs are weighted
+
+def _two_pair_gain(law, target, blocked):
+    """Ĥ in the band after two drive changes: the first 100 times larger with gain 2, the second with gain 1
+    (a plant whose gain depends on amplitude), as the blocked or the exact form learns them."""
+    rng = np.random.default_rng(3)
+    u1 = 100.0 * rng.standard_normal(target.shape)
+    u2 = u1 + rng.standard_normal(target.shape)
+    drives, responses = [np.zeros_like(target), u1, u2], [np.zeros_like(target), 2.0 * u1, 2.0 * u1 + (u2 - u1)]
+    for u, y in zip(drives, responses):
+        if blocked:
+            law._blocked_learn(u, target - y)
+        else:
+            law._learn(u, target - y)
+    inside = law.weight == 1.0
+    return np.median(np.abs(law.h[inside, 0, 0]))
+
+
+@pytest.mark.parametrize("blocked", [False, True])
+def test_equal_pair_weight_gives_every_test_the_same_say(model, target, blocked):
+    """Each pair scaled to unit in-band power ("equal", default): Ĥ is midway between the two pairs' secants
+    (gain 2 for the large first change, 1 for the small second one); "power": the first pair sets it."""
+    gains = {}
+    for weight in ("equal", "power"):
+        law = AdaptiveInverseFRF(pair_weight=weight, depth=0, blocked=blocked, block_fft=4096)
+        law.setup(model, target)
+        gains[weight] = _two_pair_gain(law, target, blocked)
+    assert abs(gains["equal"] - 1.5) < 0.05
+    assert abs(gains["power"] - 2.0) < 0.01
+
+
+def test_pair_weight_option_is_checked_and_described(model, target):
+    from dfid_fmi.errors import DfidConfigError
+
+    with pytest.raises(DfidConfigError, match="pair_weight must be 'equal' or 'power'"):
+        AdaptiveInverseFRF(pair_weight="newest")
+    law = AdaptiveInverseFRF()
+    law.setup(model, target)
+    assert law.describe()["pair_weight"] == "equal"

@@ -67,3 +67,31 @@ def test_pt_fxlms_long_records_correlate_block_by_block_to_the_same_gradient():
         for p in range(2):
             want[:, m] += signal.oaconvolve(error[:, p], taps[::-1, p, m])[299:299 + error.shape[0]]
     np.testing.assert_allclose(got, want, atol=1e-9 * np.abs(want).max())
+
+
+def test_the_blocked_kernels_give_the_same_bits_on_one_thread_and_on_two(monkeypatch, model):
+    """The blocked pieces that run in threads (overlap-add, Welch sums, the Anderson step), see ``_threads``."""
+    from dfid_fmi.iterate import AdaptiveInverseFRF
+    from dfid_fmi.iterate._blocks import overlap_add, welch_sums
+
+    rng = np.random.default_rng(0)
+    k, n = 70_000, 4096
+    e = rng.standard_normal((k, 3))
+    bank = rng.standard_normal((n // 2 + 1, 2, 3)) + 1j * rng.standard_normal((n // 2 + 1, 2, 3))
+    du, dy = rng.standard_normal((k, 2)), rng.standard_normal((k, 3))
+    target = np.sin(2 * np.pi * 1.5 * np.arange(k) * model.step_size)[:, None] * 0.01
+    results = {}
+    for threads in ("1", "2"):
+        monkeypatch.setenv("DFID_THREADS", threads)
+        law = AdaptiveInverseFRF(blocked=True, block_fft=n)
+        law.setup(model, target)
+        drive, error = np.zeros_like(target), target.copy()
+        corrections = []
+        for _ in range(4):                                      # the Anderson step once it has past tests
+            du_law = law.correction(drive, error)
+            corrections.append(du_law)
+            drive = drive + du_law
+            error = 0.5 * error + 1e-3 * np.tanh(drive)
+        results[threads] = [overlap_add(bank, e, n), *welch_sums(du, dy, n, bins=500), *corrections]
+    for one, two in zip(results["1"], results["2"]):
+        assert np.array_equal(one, two)

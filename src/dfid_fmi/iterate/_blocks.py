@@ -10,8 +10,12 @@ changes are Welch averages over Hann segments of ``n`` rows (:func:`welch_sums`)
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 from scipy import fft as sfft
+
+from ._threads import n_threads, run_all, split
 
 __all__ = ["welch_sums", "overlap_add", "block_grid"]
 
@@ -34,23 +38,34 @@ def welch_sums(du, dy, n, bins: int | None = None):
     win = np.hanning(n + 1)[:-1][:, None]                                       # periodic Hann
     f = n // 2 + 1
     fb = f if bins is None else max(1, min(int(bins), f))
-    syu = np.zeros((f, dy.shape[1], du.shape[1]), dtype=complex)
-    suu = np.zeros((f, du.shape[1], du.shape[1]), dtype=complex)
-    chunk_n = 8                                                                 # ≤ 8 segments in memory
-    for c in range(0, len(starts), chunk_n):
-        chunk = starts[c:c + chunk_n]
-        u = np.zeros((len(chunk), n, du.shape[1]))                              # one contiguous block per segment
-        y = np.zeros((len(chunk), n, dy.shape[1]))
-        for i, s0 in enumerate(chunk):
-            w = window_for(win, k - s0)
-            rows = w.shape[0]
-            np.multiply(w, du[s0:s0 + rows], out=u[i, :rows])
-            np.multiply(w, dy[s0:s0 + rows], out=y[i, :rows])
-        u = np.ascontiguousarray(np.transpose(sfft.rfft(u, axis=1, workers=-1)[:, :fb], (1, 2, 0)))  # (fb, M, S)
-        y = np.ascontiguousarray(np.transpose(sfft.rfft(y, axis=1, workers=-1)[:, :fb], (1, 2, 0)))  # (fb, P, S)
-        uh = np.conj(np.swapaxes(u, 1, 2))                                      # (fb, S, M)
-        syu[:fb] += y @ uh
-        suu[:fb] += u @ uh
+    chunk_n = 8                                                                 # ≤ 8 segments in memory a thread
+
+    def sums(chunks):
+        syu = np.zeros((f, dy.shape[1], du.shape[1]), dtype=complex)
+        suu = np.zeros((f, du.shape[1], du.shape[1]), dtype=complex)
+        for chunk in chunks:
+            u = np.zeros((len(chunk), n, du.shape[1]))                          # one contiguous block per segment
+            y = np.zeros((len(chunk), n, dy.shape[1]))
+            for i, s0 in enumerate(chunk):
+                w = window_for(win, k - s0)
+                rows = w.shape[0]
+                np.multiply(w, du[s0:s0 + rows], out=u[i, :rows])
+                np.multiply(w, dy[s0:s0 + rows], out=y[i, :rows])
+            u = np.ascontiguousarray(np.transpose(sfft.rfft(u, axis=1)[:, :fb], (1, 2, 0)))  # (fb, M, S)
+            y = np.ascontiguousarray(np.transpose(sfft.rfft(y, axis=1)[:, :fb], (1, 2, 0)))  # (fb, P, S)
+            uh = np.conj(np.swapaxes(u, 1, 2))                                  # (fb, S, M)
+            syu[:fb] += y @ uh
+            suu[:fb] += u @ uh
+        return syu, suu
+
+    # two partial sums (the first and the second half of the segments) in threads, then added: the
+    # same bits whatever the number of threads
+    chunks = [starts[c:c + chunk_n] for c in range(0, len(starts), chunk_n)]
+    parts = run_all([partial(sums, chunks[lo:hi]) for lo, hi in split(len(chunks), 2)])
+    syu, suu = parts[0]
+    for more_yu, more_uu in parts[1:]:
+        syu += more_yu
+        suu += more_uu
     return syu, suu
 
 
@@ -71,16 +86,25 @@ def overlap_add(bank, e, n):
     del g
     block = n_s - n + 1
     out = np.zeros((k, m_n))
-    for b0 in range(0, k, block):
-        seg = e[b0:b0 + block]
-        e_f = sfft.rfft(seg, n=n_s, axis=0, workers=-1)                                     # (F_s, P)
-        if m_n == p_n == 1:
-            y = sfft.irfft(bank_s[:, 0, 0] * e_f[:, 0], n=n_s)[:, None]
-        else:
-            y = sfft.irfft(np.einsum("fmp,fp->fm", bank_s, e_f), n=n_s, axis=0, workers=-1)  # (n_s, M)
-        length = seg.shape[0] + n - 1                                           # the linear convolution's support
-        t0 = b0 - half                                                          # output row of y[0]
-        a, b = max(t0, 0), min(t0 + length, k)
-        if b > a:
-            out[a:b] += y[a - t0:b - t0]
+
+    def blocks(starts):
+        for b0 in starts:
+            seg = e[b0:b0 + block]
+            e_f = sfft.rfft(seg, n=n_s, axis=0)                                   # (F_s, P)
+            if m_n == p_n == 1:
+                y = sfft.irfft(bank_s[:, 0, 0] * e_f[:, 0], n=n_s)[:, None]
+            else:
+                y = sfft.irfft(np.einsum("fmp,fp->fm", bank_s, e_f), n=n_s, axis=0)  # (n_s, M)
+            length = seg.shape[0] + n - 1                                       # the linear convolution's support
+            t0 = b0 - half                                                      # output row of y[0]
+            a, b = max(t0, 0), min(t0 + length, k)
+            if b > a:
+                out[a:b] += y[a - t0:b - t0]
+
+    # a block's output overlaps its neighbours' only (n − 1 < block rows): the even blocks at once, then
+    # the odd ones, in threads (chunks of consecutive blocks); each output row is the same sum as in a serial loop
+    starts = list(range(0, k, block))
+    for parity in (0, 1):
+        mine = starts[parity::2]
+        run_all([partial(blocks, mine[lo:hi]) for lo, hi in split(len(mine), n_threads())])
     return out

@@ -36,8 +36,9 @@ On top of the FRF's secant update, the step is accelerated across tests (``depth
 ‖e_k − ΔE γ‖ and the next drive is u* + L(e*), u* = u_k − ΔU γ, e* = e_k − ΔE γ. γ is fitted
 per Hann window of ``window_s`` (50 % overlap, a partition of unity) and blended in time, so the
 extrapolation follows a plant whose local gain changes along the record (end stops engaging, a
-damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 86 tests over the 18
-cells; without it (``depth=0``) three cells do not reach −40 dB in 15 tests.
+damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 82 tests over the 18
+cells; without it (``depth=0``, measured with the pairs weighted by power) three cells do not reach
+−40 dB in 15 tests.
 
 The step itself is solved over the record (``cg_iter`` > 0, default 10): the regularized
 frequency-domain inverse is the least-squares answer for an infinitely long record, and near the
@@ -70,11 +71,14 @@ two forms agree to the inverse's impulse-response truncation (``tests/iterate/te
 
 from __future__ import annotations
 
+from functools import partial
+
 import numba
 import numpy as np
 from scipy import fft as sfft
 from scipy.ndimage import uniform_filter1d
 
+from ._threads import n_threads, run_all, split
 from ..errors import DfidConfigError
 from ..identify.excitation import check_band
 from ._blocks import block_grid, overlap_add, welch_sums
@@ -169,6 +173,14 @@ class AdaptiveInverseFRF(UpdateLaw):
         than ε says, and inverts fully where the rig has confirmed the model. False: λ = ε σ² at every
         frequency. The blocked form keeps λ = ε σ². After a rollback, the pair back to the best drive (the
         rolled-back pair reversed, which Ĥ has just learned) is not taken as a measurement of δ.
+    pair_weight : {"equal", "power"}
+        How the ``"lsq"`` update weights the (ΔU, ΔY) pairs (default ``"equal"``): each pair scaled to unit
+        mean drive-change power over the band, so Ĥ minimizes the sum of the pairs' *relative* prediction
+        errors and every test counts alike; ``"power"``: as measured, so the first drive change, 6–37 dB
+        larger than the later ones on the zoo and the MIMO cars, sets Ĥ. On a plant whose gain changes
+        with amplitude (cubic springs) the later, smaller changes around the current drive are the
+        secant the next step needs (measured: the paper-like half and full cars 4 tests instead of 5,
+        bump-stop paper-like 4 instead of 3; see README).
     """
 
     name = "adaptive-frf"
@@ -177,7 +189,8 @@ class AdaptiveInverseFRF(UpdateLaw):
     def __init__(self, step: float = 1.0, epsilon: float = 1e-6, band_hz="model", taper_fraction: float = 0.1,
                  update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1, depth: int = 5,
                  window_s: float | None = 4.0, blocked: bool | None = None, block_fft: int | None = None,
-                 cg_iter: int = 10, on_rollback: str = "learn", relax_epsilon: bool = True):
+                 cg_iter: int = 10, on_rollback: str = "learn", relax_epsilon: bool = True,
+                 pair_weight: str = "equal"):
         super().__init__()
         self.step = check_step(step, self.name)
         for name, value, ok in (("epsilon", epsilon, epsilon > 0), ("taper_fraction", taper_fraction,
@@ -217,6 +230,10 @@ class AdaptiveInverseFRF(UpdateLaw):
             raise DfidConfigError(f"adaptive-frf: relax_epsilon must be True or False, got {relax_epsilon!r}",
                                   field="relax_epsilon")
         self.relax_epsilon = bool(relax_epsilon)
+        if pair_weight not in ("equal", "power"):
+            raise DfidConfigError(f"adaptive-frf: pair_weight must be 'equal' or 'power', got {pair_weight!r}",
+                                  field="pair_weight")
+        self.pair_weight = pair_weight
 
     def _setup(self, model, target):
         k = target.shape[0]
@@ -294,8 +311,21 @@ class AdaptiveInverseFRF(UpdateLaw):
             out[:lo.size] = (c[hi] - c[lo]) / (hi - lo).reshape((-1,) + (1,) * (a.ndim - 1))
         return out
 
+    def _pair_scale(self, power):
+        """The factor a pair's sums are multiplied by (``pair_weight``): 1 / (its mean drive-change power in
+        the band), from ``power`` (F',) = Σ_m |ΔU_m(f)|² over the first F' bins; 1 for "power" or an empty pair."""
+        if self.pair_weight == "power":
+            return 1.0
+        inside = self.weight[:power.shape[0]] > 0
+        mean = float(np.mean(power[inside])) if inside.any() else 0.0
+        return 1.0 / mean if mean > 0 else 1.0
+
     def _least_squares(self, du, dy):
-        """Ĥ = (Σ ΔY ΔUᴴ + λ Ĥ₀)(Σ ΔU ΔUᴴ + λ I)⁻¹ over every pair so far, smoothed over frequency."""
+        """Ĥ = (Σ w ΔY ΔUᴴ + λ Ĥ₀)(Σ w ΔU ΔUᴴ + λ I)⁻¹ over every pair so far, smoothed over frequency
+        (w: ``pair_weight``)."""
+        w = self._pair_scale(np.sum(np.abs(du) ** 2, axis=1))
+        if w != 1.0:
+            du, dy = du * np.sqrt(w), dy * np.sqrt(w)
         self.syu += self._smooth(dy[:, :, None] * np.conj(du)[:, None, :])
         self.suu += self._smooth(du[:, :, None] * np.conj(du)[:, None, :])
         self._solve_lsq()
@@ -414,12 +444,16 @@ class AdaptiveInverseFRF(UpdateLaw):
         temporary of the record's size per past test)."""
         order = np.asarray(self._slots, dtype=np.int64)                         # oldest first
         if order.size:
-            a, b = _anderson_normal(error, self._past_e, order, self._win_start, self._win_len, self._win_phi,
-                                    self._win_offset)
+            windows = (self._win_start, self._win_len, self._win_phi, self._win_offset)
+            n_w = self._win_start.size
+            a, b = np.zeros((n_w, order.size, order.size)), np.zeros((n_w, order.size))
+            run_all([partial(_anderson_normal, error, self._past_e, order, *windows, w0, w1, a, b)
+                     for w0, w1 in split(n_w, n_threads())])                     # the windows in chunks
             reg = (1e-6 * np.trace(a, axis1=1, axis2=2) + 1e-300)[:, None, None] * np.eye(order.size)[None]
             gamma = np.linalg.solve(a + reg, b[:, :, None])[:, :, 0]             # (W, m)
-            u_star, e_star = _anderson_extrapolate(drive, error, self._past_u, self._past_e, order, gamma,
-                                                   self._win_start, self._win_len, self._win_phi, self._win_offset)
+            u_star, e_star = np.empty_like(drive), np.empty_like(error)
+            run_all([partial(_anderson_extrapolate, x, past, order, gamma, *windows, out)   # u* and e* at once
+                     for x, past, out in ((drive, self._past_u, u_star), (error, self._past_e, e_star))])
         else:
             u_star, e_star = drive, error
         self._remember(drive, error)
@@ -515,7 +549,8 @@ class AdaptiveInverseFRF(UpdateLaw):
             dy = np.subtract(self.previous[1], error, dtype=np.float32)         # Δy = Δ(target − e) = −Δe
             syu, suu = welch_sums(du, dy, self.n_fft, bins=self._secant_bins)  # Ĥ = Ĥ₀ where the band weight is 0
             del du, dy
-            syu, suu = self._smooth(syu), self._smooth(suu)
+            w = self._pair_scale(np.real(np.trace(suu[:self._secant_bins], axis1=1, axis2=2)))
+            syu, suu = self._smooth(syu * w), self._smooth(suu * w)
             if self.update == "lsq":
                 self.syu += syu
                 self.suu += suu
@@ -558,18 +593,17 @@ class AdaptiveInverseFRF(UpdateLaw):
                 "update": self.update, "smooth_hz": self.smooth_hz, "edge_s": self.edge_s, "depth": self.depth,
                 "window_s": self.window_s, "form": "blocked" if getattr(self, "is_blocked", False) else "exact",
                 "fft_points": int(getattr(self, "n_fft", 0)), "cg_iter": self.cg_iter,
-                "on_rollback": self.on_rollback, "relax_epsilon": self.relax_epsilon,
+                "on_rollback": self.on_rollback, "relax_epsilon": self.relax_epsilon, "pair_weight": self.pair_weight,
                 "secant_updates": int(getattr(self, "updates", 0))}
 
 
-@numba.njit(cache=True)
-def _anderson_normal(err, past_e, order, start, length, phi, offset):
-    """Per window w: A_ij = Σ_k φ_w(k) Σ_p Δe_i Δe_j and b_i = Σ_k φ_w(k) Σ_p Δe_i e, Δe_i = e − e_(order[i])."""
-    n_w, m, p_n = start.size, order.size, err.shape[1]
-    a = np.zeros((n_w, m, m))
-    b = np.zeros((n_w, m))
-    for w in range(n_w):
-        de = np.empty(m)
+@numba.njit(cache=True, nogil=True)
+def _anderson_normal(err, past_e, order, start, length, phi, offset, w0, w1, a, b):
+    """Windows w0 … w1 − 1 of (a, b), zero on entry: A_ij = Σ_k φ_w(k) Σ_p Δe_i Δe_j and
+    b_i = Σ_k φ_w(k) Σ_p Δe_i e, Δe_i = e − e_(order[i]) (threads: chunks of the windows)."""
+    m, p_n = order.size, err.shape[1]
+    de = np.empty(m)
+    for w in range(w0, w1):
         for r in range(length[w]):
             k = start[w] + r
             ph = phi[offset[w] + r]
@@ -584,16 +618,17 @@ def _anderson_normal(err, past_e, order, start, length, phi, offset):
         for i in range(m):
             for j in range(i):
                 a[w, j, i] = a[w, i, j]
-    return a, b
 
 
-@numba.njit(cache=True)
-def _anderson_extrapolate(drive, err, past_u, past_e, order, gamma, start, length, phi, offset):
-    """u* = u − Σ_w φ_w Σ_i γ_wi (u − u_i), e* likewise (Σ_w φ_w = 1 at every row); the even windows, then
-    the odd ones (windows overlap only their neighbours). Serial on purpose: numba's parallel loops
-    run Python code (``_numba_unpickle``) at every call, where Ctrl-C has to wait (see ``cli._sigint``)."""
-    u_star = drive.copy()
-    e_star = err.copy()
+@numba.njit(cache=True, nogil=True)
+def _anderson_extrapolate(x, past, order, gamma, start, length, phi, offset, out):
+    """out = x − Σ_w φ_w Σ_i γ_wi (x − x_i) (Σ_w φ_w = 1 at every row): u* from the drives, e* from the
+    errors (threads: one array each); the even windows, then the odd ones (windows overlap only their
+    neighbours). Compiled loops without numba's parallel ones, which run Python code
+    (``_numba_unpickle``) at every call, where Ctrl-C has to wait (see ``cli._sigint``)."""
+    for k in range(x.shape[0]):
+        for c in range(x.shape[1]):
+            out[k, c] = x[k, c]
     m = order.size
     n_half = (start.size + 1) // 2
     for parity in range(2):
@@ -604,14 +639,8 @@ def _anderson_extrapolate(drive, err, past_u, past_e, order, gamma, start, lengt
             for r in range(length[w]):
                 k = start[w] + r
                 ph = phi[offset[w] + r]
-                for c in range(drive.shape[1]):
+                for c in range(x.shape[1]):
                     acc = 0.0
                     for i in range(m):
-                        acc += gamma[w, i] * (drive[k, c] - past_u[order[i], k, c])
-                    u_star[k, c] -= ph * acc
-                for c in range(err.shape[1]):
-                    acc = 0.0
-                    for i in range(m):
-                        acc += gamma[w, i] * (err[k, c] - past_e[order[i], k, c])
-                    e_star[k, c] -= ph * acc
-    return u_star, e_star
+                        acc += gamma[w, i] * (x[k, c] - past[order[i], k, c])
+                    out[k, c] -= ph * acc

@@ -36,7 +36,7 @@ def _db(num, den) -> float:
 
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _output_stats(response, error, target_mean):
     """Per column of (K, P) records, in one pass each (no temporaries): max |e|, and the TRAC sums of the
     dynamic parts Σ d̃ỹ, Σ d̃², Σ ỹ² (d = response + error, means removed; the sums are taken about the
@@ -161,14 +161,18 @@ class IterationLog:
         return row
 
     def _output_columns(self, response, error, e2) -> dict:
-        from ..metrics import pseudo_damage_columns
+        from ._threads import run_all
+        from ..metrics import band_psd, pseudo_damage_columns
 
         cols = {}
         multi = len(self.outputs) > 1
-        stats = _output_stats(np.asarray(response, dtype=np.float64), np.asarray(error, dtype=np.float64),
-                              np.asarray(self.target_mean, dtype=np.float64))
-        damage = (pseudo_damage_columns(response, self.damage_exponent) if self.damage_exponent is not None
-                  else None)
+        # the three passes over the record at once, in threads (compiled loops and FFTs without the GIL)
+        psd, damage, stats = run_all([
+            lambda: band_psd(response, self.fs, self.bands) if self.fs is not None else None,
+            lambda: (pseudo_damage_columns(response, self.damage_exponent) if self.damage_exponent is not None
+                     else None),
+            lambda: _output_stats(np.asarray(response, dtype=np.float64), np.asarray(error, dtype=np.float64),
+                                  np.asarray(self.target_mean, dtype=np.float64))])
         for j, name in enumerate(self.outputs):
             if multi:
                 cols[f"nee_db[{name}]"] = _db(float(e2[j]), float(self.d2[j]))
@@ -185,9 +189,9 @@ class IterationLog:
                 ref = self.target_damage[j]
                 cols[f"damage_ratio[{name}]"] = float(damage[j] / ref) if ref > 0 else float("nan")
         if self.fs is not None:
-            from ..metrics import band_psd, worst_band_db
+            from ..metrics import worst_band_db
 
-            db, hz = worst_band_db(band_psd(response, self.fs, self.bands), self.target_bands, self.bands)
+            db, hz = worst_band_db(psd, self.target_bands, self.bands)
             for j, name in enumerate(self.outputs):
                 cols[f"psd_error_db[{name}]"] = float(db[j])
                 cols[f"psd_worst_hz[{name}]"] = float(hz[j])
