@@ -155,7 +155,9 @@ def _damage_columns(x, m):
 
 
 def pseudo_damage_columns(x, exponent: float = 5.0) -> np.ndarray:
-    """:func:`pseudo_damage` of every column of ``x`` (K, P), one compiled loop over the columns (serial: numba's parallel loops run Python code at every call, where Ctrl-C has to wait; it releases the GIL, so other work can run beside it in threads)."""
+    """:func:`pseudo_damage` of every column of ``x`` (K, P), one compiled loop over the columns (serial:
+    numba's parallel loops run Python code at every call, where Ctrl-C has to wait; it releases the GIL,
+    so other work can run beside it in threads)."""
     return _damage_columns(np.asarray(_as2d(x), dtype=np.float64), float(exponent))
 
 

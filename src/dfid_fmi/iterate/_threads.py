@@ -7,8 +7,8 @@ the number of threads (bit for bit).
 
 ``DFID_THREADS`` (an integer ≥ 1) sets the number of threads; by default, numba's thread count
 (``numba.get_num_threads()``: a campaign sets it to its workers' share of the cores), at most the
-cores this process may run on. Ctrl-C reaches the caller once its own piece is done (seconds at most on rig-sized
-records); the other pieces finish in the background.
+cores this process may run on. Ctrl-C reaches the caller once its own piece is done (seconds at
+most on rig-sized records); the other pieces finish in the background.
 """
 
 from __future__ import annotations

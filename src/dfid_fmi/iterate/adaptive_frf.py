@@ -78,10 +78,10 @@ import numpy as np
 from scipy import fft as sfft
 from scipy.ndimage import uniform_filter1d
 
-from ._threads import n_threads, run_all, split
 from ..errors import DfidConfigError
 from ..identify.excitation import check_band
 from ._blocks import block_grid, overlap_add, welch_sums
+from ._threads import n_threads, run_all, split
 from .base import UpdateLaw, check_step
 from .inverse_frf import InverseFRF, largest_singular_value, tikhonov_inverse
 
@@ -312,8 +312,9 @@ class AdaptiveInverseFRF(UpdateLaw):
         return out
 
     def _pair_scale(self, power):
-        """The factor a pair's sums are multiplied by (``pair_weight``): 1 / (its mean drive-change power in
-        the band), from ``power`` (F',) = Σ_m |ΔU_m(f)|² over the first F' bins; 1 for "power" or an empty pair."""
+        """The factor a pair's sums are multiplied by (``pair_weight``): 1 / (its mean drive-change power
+        in the band), from ``power`` (F',) = Σ_m |ΔU_m(f)|² over the first F' bins; 1 for "power" or an
+        empty pair."""
         if self.pair_weight == "power":
             return 1.0
         inside = self.weight[:power.shape[0]] > 0
@@ -321,8 +322,8 @@ class AdaptiveInverseFRF(UpdateLaw):
         return 1.0 / mean if mean > 0 else 1.0
 
     def _least_squares(self, du, dy):
-        """Ĥ = (Σ w ΔY ΔUᴴ + λ Ĥ₀)(Σ w ΔU ΔUᴴ + λ I)⁻¹ over every pair so far, smoothed over frequency
-        (w: ``pair_weight``)."""
+        """Ĥ = (Σ w ΔY ΔUᴴ + λ Ĥ₀)(Σ w ΔU ΔUᴴ + λ I)⁻¹ over every pair so far, smoothed over
+        frequency (w: ``pair_weight``)."""
         w = self._pair_scale(np.sum(np.abs(du) ** 2, axis=1))
         if w != 1.0:
             du, dy = du * np.sqrt(w), dy * np.sqrt(w)
@@ -593,7 +594,8 @@ class AdaptiveInverseFRF(UpdateLaw):
                 "update": self.update, "smooth_hz": self.smooth_hz, "edge_s": self.edge_s, "depth": self.depth,
                 "window_s": self.window_s, "form": "blocked" if getattr(self, "is_blocked", False) else "exact",
                 "fft_points": int(getattr(self, "n_fft", 0)), "cg_iter": self.cg_iter,
-                "on_rollback": self.on_rollback, "relax_epsilon": self.relax_epsilon, "pair_weight": self.pair_weight,
+                "on_rollback": self.on_rollback, "relax_epsilon": self.relax_epsilon,
+                "pair_weight": self.pair_weight,
                 "secant_updates": int(getattr(self, "updates", 0))}
 
 
