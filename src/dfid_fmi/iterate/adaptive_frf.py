@@ -325,10 +325,8 @@ class AdaptiveInverseFRF(UpdateLaw):
         """Ĥ = (Σ w ΔY ΔUᴴ + λ Ĥ₀)(Σ w ΔU ΔUᴴ + λ I)⁻¹ over every pair so far, smoothed over
         frequency (w: ``pair_weight``)."""
         w = self._pair_scale(np.sum(np.abs(du) ** 2, axis=1))
-        if w != 1.0:
-            du, dy = du * np.sqrt(w), dy * np.sqrt(w)
-        self.syu += self._smooth(dy[:, :, None] * np.conj(du)[:, None, :])
-        self.suu += self._smooth(du[:, :, None] * np.conj(du)[:, None, :])
+        self.syu += w * self._smooth(dy[:, :, None] * np.conj(du)[:, None, :])
+        self.suu += w * self._smooth(du[:, :, None] * np.conj(du)[:, None, :])
         self._solve_lsq()
 
     def _inverse_step(self, e_f):
