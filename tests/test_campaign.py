@@ -10,7 +10,6 @@ import pandas as pd
 import pytest
 
 from dfid_fmi.campaign import CampaignError, load_campaign, run_campaign
-from dfid_fmi.report import write_html_report
 
 SMALL = """
 [campaign]
@@ -58,6 +57,16 @@ def _deterministic(df):
     return df.drop(columns=["wall_s"]).reset_index(drop=True)
 
 
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """SMALL run once on a local pool of 2 workers: (campaign file, output folder, results), the reference
+    the Dask and the kill-and-resume tests compare with (a case's results do not depend on the runner)."""
+    folder = tmp_path_factory.mktemp("small")
+    path = _write(folder, SMALL)
+    out = folder / "out"
+    return path, out, run_campaign(path, out, workers=2, progress=False)
+
+
 def test_load_builds_the_grid(tmp_path):
     c = load_campaign(_write(tmp_path, SMALL))
     assert [(k.plant, k.target, k.method) for k in c.cases] == [
@@ -95,9 +104,8 @@ def test_validation_errors_name_key_and_line(tmp_path, edit, match):
         load_campaign(_write(tmp_path, edit(SMALL)))
 
 
-def test_local_pool_campaign_and_report(tmp_path):
-    out = tmp_path / "out"
-    df = run_campaign(_write(tmp_path, SMALL), out, workers=2, progress=False)
+def test_local_pool_campaign_and_rerun(small):
+    path, out, df = small
     assert len(df) == 4 and set(df["status"]) <= {"converged", "not converged"}
     lin_frf = df[(df.plant == "linear") & (df.method == "frf")].iloc[0]
     assert lin_frf["status"] == "converged" and lin_frf["best_nee_db"] <= -40
@@ -107,11 +115,9 @@ def test_local_pool_campaign_and_report(tmp_path):
     assert (out / "results.parquet").is_file()
     pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet")[["case", "status"]], df[["case", "status"]])
     # rerun: nothing left to do, same results
-    again = run_campaign(tmp_path / "c.toml", out, workers=2, progress=False)
+    again = run_campaign(path, out, workers=2, progress=False)
     pd.testing.assert_frame_equal(again, df)
-    html = write_html_report(out)
-    text = html.read_text()
-    assert "data:image/png;base64," in text and "Iterations to threshold" in text and "nonlinear--t--pt" in text
+    # (the campaign's HTML report: tests/test_report.py)
 
 
 def test_campaign_with_the_nonlinear_model_law(tmp_path):
@@ -159,18 +165,17 @@ def test_wrong_output_name_fails_on_load_before_any_case_runs(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_dask_local_cluster_campaign(tmp_path):
+def test_dask_local_cluster_campaign(tmp_path, small):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         df = run_campaign(_write(tmp_path, SMALL), tmp_path / "dask", scheduler=cluster.scheduler_address,
                           progress=False)
-    local = run_campaign(tmp_path / "c.toml", tmp_path / "local", workers=2, progress=False)
-    pd.testing.assert_frame_equal(_deterministic(df), _deterministic(local))
+    pd.testing.assert_frame_equal(_deterministic(df), _deterministic(small[2]))
 
 
-def test_kill_and_resume_gives_identical_results(tmp_path):
+def test_kill_and_resume_gives_identical_results(tmp_path, small):
     path = _write(tmp_path, SMALL)
-    ref = run_campaign(path, tmp_path / "ref", workers=1, progress=False)
+    ref = small[2]
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "dfid_fmi.cli", "campaign", str(path), "--out", str(out), "--workers", "1"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

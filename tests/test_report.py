@@ -122,6 +122,7 @@ def test_campaign_report_links_every_case(campaign_report):
     folder, page = campaign_report
     text = page.read_text()
     res = pd.read_csv(folder / "results.csv")
+    assert "Iterations to threshold (method × plant" in text and "data:image/png;base64," in text
     links = re.findall(r"<a href='([^']+)'>([^<]+)</a>", text)
     by_case = {html.unescape(name): html.unescape(href) for href, name in links}
     assert set(by_case) >= set(res["case"])

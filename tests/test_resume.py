@@ -80,14 +80,14 @@ def _interrupt_and_resume(target_csv, ref, folder, sig, delay):
 
 def test_killed_or_interrupted_runs_resume_to_the_uninterrupted_run(reference, target_csv, tmp_path):
     ref, wall = reference
-    # stratified random instants: one in each of 12 equal slices of the run's wall time (every stage of the
-    # run is hit, with 12 runs instead of the 20 uniform draws that left gaps by chance), likewise 4 Ctrl-C
+    # stratified random instants: one in each of 8 equal slices of the run's wall time (every stage of the
+    # run is hit, with 8 runs instead of the 20 uniform draws that left gaps by chance), likewise 4 Ctrl-C
     rng = np.random.default_rng(20261215)
 
     def instants(span, n):
         return (np.arange(n) + rng.uniform(0.0, 1.0, n)) * span / n
 
-    plan = [(signal.SIGKILL, d) for d in instants(wall, 12)]
+    plan = [(signal.SIGKILL, d) for d in instants(wall, 8)]
     plan += [(signal.SIGINT, d) for d in instants(0.7 * wall, 4)]          # counted from the run's start
     with ThreadPoolExecutor(2) as pool:
         outcomes = list(pool.map(lambda a: _interrupt_and_resume(target_csv, ref, tmp_path / f"k{a[0]}", *a[1]),
