@@ -100,3 +100,19 @@ def test_array_start_values_as_lists_like_toml_arrays():
     with pytest.raises(DfidConfigError) as info:
         PlantSpec(fmu, outputs=["y[3]"])
     assert info.value.field == "outputs"
+
+
+def test_a_rectifying_output_is_named_when_the_model_is_identified(capsys):
+    """The run says which outputs' mean the linear model does not explain, and what the law does about it."""
+    from types import SimpleNamespace
+
+    from dfid_fmi.spec import LawSpec, _say_rectifying
+
+    model = SimpleNamespace(outputs=("y1", "y2"), info={"unexplained_mean_db": [-15.1, -80.0]})
+    _say_rectifying(SimpleNamespace(law=LawSpec()), model)
+    err = capsys.readouterr().err
+    assert "y1 by -15.1 dB" in err and "y2" not in err and "first step leaves the target's mean" in err
+    _say_rectifying(SimpleNamespace(law=LawSpec("inverse-frf")), model)
+    assert "may overshoot it on the first test" in capsys.readouterr().err
+    _say_rectifying(SimpleNamespace(law=LawSpec()), SimpleNamespace(outputs=("y",), info={}))   # an older model
+    assert capsys.readouterr().err == ""

@@ -77,3 +77,21 @@ def test_mimo_identification_keeps_four_samples_per_unknown_within_the_budget(ca
     assert 4 * model.n_taps * 4 <= samples + 4 * 4            # M·Q <= samples / 4
     assert rig.samples * 1e-3 <= 60.0 + 1e-9
     assert "support an FIR" in capsys.readouterr().err          # the cap is said
+
+
+def test_identification_measures_the_mean_a_rectifying_plant_makes(tmp_path):
+    """|mean(y − ŷ)| re the response's RMS: an asymmetric damper moves its mean under the zero-mean excitation
+    (measured −15 dB), which the linear model cannot predict; a linear plant does not (measured −81 dB). The
+    figure is kept when the model is saved."""
+    from dfid_fmi.identify import LinearModel
+    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    got = {}
+    for name in ("asym-damper", "lightly-damped"):
+        model = identify_model(IdentificationSpec(), zoo_rig(name), zoo_targets(name, duration_s=10.0)["broadband"],
+                               progress=False)
+        (got[name],) = model.info["unexplained_mean_db"]
+    assert got["asym-damper"] > -20 and got["lightly-damped"] < -60
+    model.save(tmp_path / "m.npz")
+    assert LinearModel.load(tmp_path / "m.npz").info["unexplained_mean_db"] == [got["lightly-damped"]]

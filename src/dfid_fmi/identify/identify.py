@@ -239,6 +239,27 @@ def _rated_model(rig, method, taps, u, y, baseline, info, extras) -> LinearModel
     rest = baseline[0]   # the output at rest (row 0 of the zero-drive test)
     model = LinearModel(taps=taps, step_size=rig.step_size, inputs=rig.inputs, outputs=rig.outputs,
                         method=method, operating_point=rest, info=info, **extras)
-    model.quality["identification"] = nee_db(y - model.predict(u, deviation=True), y)
+    predicted = model.predict(u, deviation=True)
+    model.quality["identification"] = nee_db(y - predicted, y)
+    info["unexplained_mean_db"] = _unexplained_mean_db(y, predicted, taps.shape[0])
     model.data = (u, y + rest)   # the identification record (absolute response), not saved
     return model
+
+
+def _unexplained_mean_db(y, predicted, n_taps: int) -> list:
+    """Per output, the mean of the response the linear model does not predict, |mean(y − ŷ)| re the
+    response's dynamic RMS [dB], past the FIR's first ``n_taps`` rows (its start-up).
+
+    A rectifying plant (an asymmetric damper that jacks, a pad quarter car) moves its mean under a
+    zero-mean excitation, which no linear model predicts: on the zoo's rectifying plants −2 to −17 dB, on
+    the half and full cars (springs with a quadratic term about the static deflection) −19 to −25 dB, on the
+    zoo's other plants −35 dB and below. :class:`~dfid_fmi.iterate.AdaptiveInverseFRF` reads it (``mean_gate_db``).
+    """
+    start = min(int(n_taps), y.shape[0] // 2)
+    y, miss = y[start:], (y - predicted)[start:]
+    rms = np.std(y, axis=0)
+    out = []
+    for p in range(y.shape[1]):
+        ratio = abs(float(np.mean(miss[:, p]))) / rms[p] if rms[p] > 0 else 0.0
+        out.append(round(max(float(20.0 * np.log10(ratio)), -300.0), 2) if ratio > 0 else -300.0)
+    return out

@@ -36,7 +36,7 @@ On top of the FRF's secant update, the step is accelerated across tests (``depth
 ‖e_k − ΔE γ‖ and the next drive is u* + L(e*), u* = u_k − ΔU γ, e* = e_k − ΔE γ. γ is fitted
 per Hann window of ``window_s`` (50 % overlap, a partition of unity) and blended in time, so the
 extrapolation follows a plant whose local gain changes along the record (end stops engaging, a
-damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 82 tests over the 18
+damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 77 tests over the 18
 cells; without it (``depth=0``, measured with the pairs weighted by power) three cells do not reach
 −40 dB in 15 tests.
 
@@ -181,6 +181,18 @@ class AdaptiveInverseFRF(UpdateLaw):
         with amplitude (cubic springs) the later, smaller changes around the current drive are the
         secant the next step needs (measured: the paper-like half and full cars 4 tests instead of 5,
         bump-stop paper-like 4 instead of 3; see README).
+    mean_gate_db : float or None
+        The first step (before any test) leaves the mean of the error on an output uncorrected when the
+        identification measured a mean response there that the linear model does not explain by more than
+        this, |mean(y − ŷ)| re the response's RMS [dB] (``model.info["unexplained_mean_db"]``; default −26 dB,
+        5 %): a rectifying plant (an asymmetric damper that jacks) makes its mean from the motion, and the
+        model's static gain would put a mean drive under it that the first test then has to take back
+        (measured: asym-damper 4/3 tests instead of 6/4, the pad quarter car 5/5 instead of 6/6, the paper-like
+        half and full cars −47 and −49 dB at the fourth test instead of −43 and −41, their springs stiffer one way
+        about the static deflection; the zoo's other plants measure −35 dB and below and are unchanged). On those
+        outputs the first test's error enters the law without its mean, in the step and in what the law remembers
+        of that test; from the second step on the mean is corrected from the secant pairs like any other
+        frequency. None: the first step corrects the mean too.
     """
 
     name = "adaptive-frf"
@@ -190,7 +202,7 @@ class AdaptiveInverseFRF(UpdateLaw):
                  update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1, depth: int = 5,
                  window_s: float | None = 4.0, blocked: bool | None = None, block_fft: int | None = None,
                  cg_iter: int = 10, on_rollback: str = "learn", relax_epsilon: bool = True,
-                 pair_weight: str = "equal"):
+                 pair_weight: str = "equal", mean_gate_db: float | None = -26.0):
         super().__init__()
         self.step = check_step(step, self.name)
         for name, value, ok in (("epsilon", epsilon, epsilon > 0), ("taper_fraction", taper_fraction,
@@ -234,6 +246,11 @@ class AdaptiveInverseFRF(UpdateLaw):
             raise DfidConfigError(f"adaptive-frf: pair_weight must be 'equal' or 'power', got {pair_weight!r}",
                                   field="pair_weight")
         self.pair_weight = pair_weight
+        if mean_gate_db is not None and (isinstance(mean_gate_db, bool) or not isinstance(mean_gate_db, (int, float))
+                                         or not np.isfinite(mean_gate_db)):
+            raise DfidConfigError(f"adaptive-frf: mean_gate_db must be a number [dB] or None, got {mean_gate_db!r}",
+                                  field="mean_gate_db")
+        self.mean_gate_db = None if mean_gate_db is None else float(mean_gate_db)
 
     def _setup(self, model, target):
         k = target.shape[0]
@@ -279,6 +296,11 @@ class AdaptiveInverseFRF(UpdateLaw):
         self.model_error2 = None      # δ(f)²: Ĥ's relative prediction error on the last drive change (exact form)
         self._reverse_next = False    # the next secant pair reverses one Ĥ has learned (after a rollback)
         self.h0 = self.h.copy()
+        self.corrections = 0
+        unexplained = (model.info or {}).get("unexplained_mean_db")
+        self.mean_gated = [] if self.mean_gate_db is None or unexplained is None else \
+            [p for p, db in enumerate(unexplained) if db is not None and db > self.mean_gate_db]
+        self.mean_gated_outputs = [str(model.outputs[p]) for p in self.mean_gated]
         self.syu = np.zeros_like(self.h)                                        # Σ ΔY ΔUᴴ (F, P, M)
         self.suu = np.zeros((self.h.shape[0], self.h.shape[2], self.h.shape[2]), dtype=complex)   # Σ ΔU ΔUᴴ
 
@@ -519,7 +541,21 @@ class AdaptiveInverseFRF(UpdateLaw):
         gain2 = np.sum(np.abs(self.h) ** 2, axis=(1, 2)) / min(self.h.shape[1:])
         return np.minimum(lam, gain2 * self.model_error2)
 
+    def _first_error(self, error):
+        """The first test's error as the law takes it: without its mean on the outputs the identification
+        found rectifying (``mean_gate_db``), in the step and in what the law remembers of the test (its
+        secant pair's response and the Anderson step's past error), so the target's mean counts as met
+        by that test until the next test measures the mean the motion makes; else ``error`` itself."""
+        if not self.mean_gated:
+            return error
+        out = error.copy()
+        out[:, self.mean_gated] -= out[:, self.mean_gated].mean(axis=0)
+        return out
+
     def correction(self, drive, error):
+        if self.corrections == 0:
+            error = self._first_error(error)
+        self.corrections += 1
         if self.is_blocked:
             return self._blocked_correction(drive, error)
         self._learn(drive, error)
@@ -593,7 +629,8 @@ class AdaptiveInverseFRF(UpdateLaw):
                 "window_s": self.window_s, "form": "blocked" if getattr(self, "is_blocked", False) else "exact",
                 "fft_points": int(getattr(self, "n_fft", 0)), "cg_iter": self.cg_iter,
                 "on_rollback": self.on_rollback, "relax_epsilon": self.relax_epsilon,
-                "pair_weight": self.pair_weight,
+                "pair_weight": self.pair_weight, "mean_gate_db": self.mean_gate_db,
+                "first_step_mean_left_on": list(getattr(self, "mean_gated_outputs", [])),
                 "secant_updates": int(getattr(self, "updates", 0))}
 
 
