@@ -111,8 +111,8 @@ def test_a_rectifying_output_is_named_when_the_model_is_identified(capsys):
     model = SimpleNamespace(outputs=("y1", "y2"), info={"unexplained_mean_db": [-15.1, -80.0]})
     _say_rectifying(SimpleNamespace(law=LawSpec()), model)
     err = capsys.readouterr().err
-    assert "y1 by -15.1 dB" in err and "y2" not in err and "first step leaves the target's mean" in err
-    _say_rectifying(SimpleNamespace(law=LawSpec("inverse-frf")), model)
-    assert "may overshoot it on the first test" in capsys.readouterr().err
+    assert "y1 by -15.1 dB" in err and "y2" not in err and "may overshoot it" in err
+    _say_rectifying(SimpleNamespace(law=LawSpec(options={"mean_gate_db": -26.0})), model)
+    assert "first step leaves the target's mean there to the tests" in capsys.readouterr().err
     _say_rectifying(SimpleNamespace(law=LawSpec()), SimpleNamespace(outputs=("y",), info={}))   # an older model
     assert capsys.readouterr().err == ""

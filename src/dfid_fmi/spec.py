@@ -702,23 +702,25 @@ def _model_for(spec, rig, target, progress):
     return model
 
 
+#: |mean(y − ŷ)| re the response's RMS [dB] above which the identification's message names an output
+RECTIFYING_DB = -26.0
+
+
 def _say_rectifying(spec, model) -> None:
     """Name the outputs whose mean under the excitation the linear model does not explain (a rectifying plant)."""
-    from .iterate.adaptive_frf import AdaptiveInverseFRF
-
     unexplained = model.info.get("unexplained_mean_db") or []
-    gate = spec.law.options.get("mean_gate_db", AdaptiveInverseFRF().mean_gate_db) \
-        if spec.law.name == "adaptive-frf" else None
-    shown = [(name, db) for name, db in zip(model.outputs, unexplained) if db > (-26.0 if gate is None else gate)]
+    gate = spec.law.options.get("mean_gate_db") if spec.law.name == "adaptive-frf" else None
+    shown = [(name, db) for name, db in zip(model.outputs, unexplained) if db > (RECTIFYING_DB if gate is None else gate)]
     if not shown:
         return
     where = ", ".join(f"{name} by {db:.1f} dB re its RMS" for name, db in shown)
-    what = ("adaptive-frf's first step leaves the target's mean there to the tests (mean_gate_db)"
-            if gate is not None else "a law that corrects the mean from the model's static gain may overshoot it "
-            "on the first test")
+    what = ("adaptive-frf's first step leaves the target's mean there to the tests where the target's mean lies "
+            "in the direction the plant pushes it (mean_gate_db)" if gate is not None else
+            "a first step that corrects the target's mean through the model's static gain may overshoot it "
+            "(adaptive-frf's mean_gate_db leaves it to the tests; see README)")
     print(f"identify: under the excitation the response's mean is off the linear model's prediction on {where}: "
-          f"the plant likely rectifies (an asymmetric damper, jacking) and makes its mean from the motion; {what}",
-          file=sys.stderr)
+          f"the plant likely rectifies (an asymmetric damper, jacking) and makes part of its mean from the motion; "
+          f"{what}", file=sys.stderr)
 
 
 def _iterate(spec, rig, target, law, model, drive0, folder, keep_responses, progress, counter=None):

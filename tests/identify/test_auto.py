@@ -92,6 +92,7 @@ def test_identification_measures_the_mean_a_rectifying_plant_makes(tmp_path):
         model = identify_model(IdentificationSpec(), zoo_rig(name), zoo_targets(name, duration_s=10.0)["broadband"],
                                progress=False)
         (got[name],) = model.info["unexplained_mean_db"]
+        assert len(model.info["unexplained_mean"]) == 1
     assert got["asym-damper"] > -20 and got["lightly-damped"] < -60
     model.save(tmp_path / "m.npz")
     assert LinearModel.load(tmp_path / "m.npz").info["unexplained_mean_db"] == [got["lightly-damped"]]

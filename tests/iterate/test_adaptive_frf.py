@@ -285,43 +285,34 @@ def test_pair_weight_option_is_checked_and_described(model, target):
     assert law.describe()["pair_weight"] == "equal"
 
 
-def _with_unexplained_mean(model, db):
+def _with_unexplained_mean(model, db, mean):
     return LinearModel(taps=model.taps, step_size=model.step_size, inputs=model.inputs, outputs=model.outputs,
                        method="linearized", operating_point=model.operating_point,
-                       info={"unexplained_mean_db": [db]})
+                       info={"unexplained_mean_db": [db], "unexplained_mean": [mean]})
 
 
 @pytest.mark.parametrize("blocked", [False, True])
-def test_the_first_step_leaves_the_mean_to_the_tests_on_a_rectifying_output(model, target, blocked):
-    """An output whose identification measured a mean the linear model does not explain (above ``mean_gate_db``):
-    the first step does not correct the error's mean, and the law remembers that test's error without it;
-    below the gate, or with ``mean_gate_db=None``, the first step corrects the mean as before."""
+def test_the_mean_gate_leaves_a_mean_the_motion_makes_to_the_tests(model, target, blocked):
+    """``mean_gate_db``: on an output whose identification measured a mean the linear model does not explain
+    (above the gate), in the direction of the target's mean, the first step does not correct the error's mean
+    and the law does not remember that test; otherwise (below the gate, the other direction, off) the first
+    step is the ungated one."""
     y0 = float(model.operating_point[0])
-    offset = target - y0 + 0.3 * np.std(target)                 # an error with a mean of 0.3 σ (and the motion)
+    error = target - y0 + 0.3 * np.std(target)              # an error with a mean of 0.3 σ (and the motion)
     drive0 = np.zeros_like(target)
-    steps = {}
-    for label, db, gate in (("rectifying", -10.0, -26.0), ("linear", -40.0, -26.0), ("off", -10.0, None)):
-        law = AdaptiveInverseFRF(mean_gate_db=gate, blocked=blocked, block_fft=4096)
-        law.setup(_with_unexplained_mean(model, db), target)
-        steps[label] = law.correction(drive0, offset)
-        assert law.describe()["first_step_mean_left_on"] == (["y"] if label == "rectifying" else [])
-        if label == "rectifying":
-            remembered = law._past_e[law._slots[-1]]
-            assert abs(remembered.mean()) < 1e-9 * np.std(offset)
+    steps, laws = {}, {}
+    for label, db, sign, gate in (("gated", -10.0, 1.0, -26.0), ("below", -40.0, 1.0, -26.0),
+                                  ("other way", -10.0, -1.0, -26.0), ("off", -10.0, 1.0, None)):
+        law = laws[label] = AdaptiveInverseFRF(mean_gate_db=gate, blocked=blocked, block_fft=4096)
+        law.setup(_with_unexplained_mean(model, db, sign * 1e-3), target + 0.3 * np.std(target))
+        steps[label] = law.correction(drive0, error)
+        assert law.describe()["first_step_mean_left_on"] == (["y"] if label == "gated" else [])
     # (the blocked form's FIR inverse leaks ~1 % of the mean: its truncation)
-    assert abs(steps["rectifying"].mean()) < 0.03 * abs(steps["off"].mean())       # 30 dB less mean drive
-    np.testing.assert_array_equal(steps["linear"], steps["off"])                   # below the gate: as before
-    # from the second step on the mean is corrected like any other frequency (the plain step: no secant, no
-    # acceleration, fixed regularization: the step is the inverse of the error it is given)
-    plain = {}
-    for gate in (-26.0, None):
-        law = AdaptiveInverseFRF(update="none", depth=0, relax_epsilon=False, mean_gate_db=gate, blocked=blocked,
-                                 block_fft=4096)
-        law.setup(_with_unexplained_mean(model, -10.0), target)
-        first = law.correction(drive0, offset)
-        plain[gate] = (first, law.correction(drive0 + first, offset))
-    assert abs(plain[-26.0][0].mean()) < 0.03 * abs(plain[None][0].mean())
-    np.testing.assert_allclose(plain[-26.0][1], plain[None][1], rtol=0, atol=1e-9 * np.abs(plain[None][1]).max())
+    assert abs(steps["gated"].mean()) < 0.03 * abs(steps["off"].mean())             # 30 dB less mean drive
+    for label in ("below", "other way"):
+        np.testing.assert_array_equal(steps[label], steps["off"])
+    assert laws["gated"]._slots == [] and laws["gated"].previous is None          # the zero drive: not remembered
+    assert len(laws["off"]._slots) == 1
 
 
 def test_mean_gate_option_is_checked_and_described(model, target):
@@ -329,6 +320,7 @@ def test_mean_gate_option_is_checked_and_described(model, target):
 
     with pytest.raises(DfidConfigError, match="mean_gate_db must be a number"):
         AdaptiveInverseFRF(mean_gate_db="high")
-    law = AdaptiveInverseFRF()
+    law = AdaptiveInverseFRF(mean_gate_db=-26.0)
     law.setup(model, target)                     # a model without the measurement: nothing is gated
     assert law.describe()["mean_gate_db"] == -26.0 and law.describe()["first_step_mean_left_on"] == []
+    assert AdaptiveInverseFRF().mean_gate_db is None                              # off by default

@@ -241,25 +241,29 @@ def _rated_model(rig, method, taps, u, y, baseline, info, extras) -> LinearModel
                         method=method, operating_point=rest, info=info, **extras)
     predicted = model.predict(u, deviation=True)
     model.quality["identification"] = nee_db(y - predicted, y)
-    info["unexplained_mean_db"] = _unexplained_mean_db(y, predicted, taps.shape[0])
+    info["unexplained_mean"], info["unexplained_mean_db"] = _unexplained_mean(y, predicted, taps.shape[0])
     model.data = (u, y + rest)   # the identification record (absolute response), not saved
     return model
 
 
-def _unexplained_mean_db(y, predicted, n_taps: int) -> list:
-    """Per output, the mean of the response the linear model does not predict, |mean(y − ŷ)| re the
-    response's dynamic RMS [dB], past the FIR's first ``n_taps`` rows (its start-up).
+def _unexplained_mean(y, predicted, n_taps: int) -> tuple[list, list]:
+    """Per output, the mean of the response the linear model does not predict, mean(y − ŷ) [output units],
+    and its size re the response's dynamic RMS, 20 log10(|mean(y − ŷ)| / std(y)) [dB], past the FIR's first
+    ``n_taps`` rows (its start-up).
 
     A rectifying plant (an asymmetric damper that jacks, a pad quarter car) moves its mean under a
     zero-mean excitation, which no linear model predicts: on the zoo's rectifying plants −2 to −17 dB, on
     the half and full cars (springs with a quadratic term about the static deflection) −19 to −25 dB, on the
-    zoo's other plants −35 dB and below. :class:`~dfid_fmi.iterate.AdaptiveInverseFRF` reads it (``mean_gate_db``).
+    zoo's other plants −35 dB and below. :class:`~dfid_fmi.iterate.AdaptiveInverseFRF` can use it
+    (``mean_gate_db``).
     """
     start = min(int(n_taps), y.shape[0] // 2)
     y, miss = y[start:], (y - predicted)[start:]
     rms = np.std(y, axis=0)
-    out = []
+    means, dbs = [], []
     for p in range(y.shape[1]):
-        ratio = abs(float(np.mean(miss[:, p]))) / rms[p] if rms[p] > 0 else 0.0
-        out.append(round(max(float(20.0 * np.log10(ratio)), -300.0), 2) if ratio > 0 else -300.0)
-    return out
+        mean = float(np.mean(miss[:, p]))
+        ratio = abs(mean) / rms[p] if rms[p] > 0 else 0.0
+        means.append(mean)
+        dbs.append(round(max(float(20.0 * np.log10(ratio)), -300.0), 2) if ratio > 0 else -300.0)
+    return means, dbs

@@ -36,7 +36,7 @@ On top of the FRF's secant update, the step is accelerated across tests (``depth
 ‖e_k − ΔE γ‖ and the next drive is u* + L(e*), u* = u_k − ΔU γ, e* = e_k − ΔE γ. γ is fitted
 per Hann window of ``window_s`` (50 % overlap, a partition of unity) and blended in time, so the
 extrapolation follows a plant whose local gain changes along the record (end stops engaging, a
-damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 77 tests over the 18
+damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 82 tests over the 18
 cells; without it (``depth=0``, measured with the pairs weighted by power) three cells do not reach
 −40 dB in 15 tests.
 
@@ -182,17 +182,18 @@ class AdaptiveInverseFRF(UpdateLaw):
         secant the next step needs (measured: the paper-like half and full cars 4 tests instead of 5,
         bump-stop paper-like 4 instead of 3; see README).
     mean_gate_db : float or None
-        The first step (before any test) leaves the mean of the error on an output uncorrected when the
-        identification measured a mean response there that the linear model does not explain by more than
-        this, |mean(y − ŷ)| re the response's RMS [dB] (``model.info["unexplained_mean_db"]``; default −26 dB,
-        5 %): a rectifying plant (an asymmetric damper that jacks) makes its mean from the motion, and the
-        model's static gain would put a mean drive under it that the first test then has to take back
-        (measured: asym-damper 4/3 tests instead of 6/4, the pad quarter car 5/5 instead of 6/6, the paper-like
-        half and full cars −47 and −49 dB at the fourth test instead of −43 and −41, their springs stiffer one way
-        about the static deflection; the zoo's other plants measure −35 dB and below and are unchanged). On those
-        outputs the first test's error enters the law without its mean, in the step and in what the law remembers
-        of that test; from the second step on the mean is corrected from the secant pairs like any other
-        frequency. None: the first step corrects the mean too.
+        Off by default (None). A number [dB]: the first step (before any test) leaves the error's mean
+        uncorrected on an output whose identification measured a mean response the linear model does not
+        explain by more than this, |mean(y − ŷ)| re the response's RMS (``model.info["unexplained_mean_db"]``),
+        in the direction of the target's mean (``model.info["unexplained_mean"]`` and the target's mean re
+        the operating point have the same sign): a rectifying plant (an asymmetric damper that jacks) makes
+        its mean from the motion, and the model's static gain would put a mean drive under it that the next
+        tests must take back. The first test (the zero drive, unless a first drive is given) is then not
+        remembered: the secant pairs and the Anderson step start from the second, which has measured the
+        mean the motion makes. Measured with −26 dB (see README): asym-damper 4/3 tests instead of 6/4, the
+        zoo's other cells the same (79 tests against 82); on asym-damper targets with a static offset a mean
+        drive must make, 41 tests over eight targets against 39 (one of them 10 instead of 6): the gate
+        cannot tell a mean the motion makes from a static offset in the same direction.
     """
 
     name = "adaptive-frf"
@@ -202,7 +203,7 @@ class AdaptiveInverseFRF(UpdateLaw):
                  update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1, depth: int = 5,
                  window_s: float | None = 4.0, blocked: bool | None = None, block_fft: int | None = None,
                  cg_iter: int = 10, on_rollback: str = "learn", relax_epsilon: bool = True,
-                 pair_weight: str = "equal", mean_gate_db: float | None = -26.0):
+                 pair_weight: str = "equal", mean_gate_db: float | None = None):
         super().__init__()
         self.step = check_step(step, self.name)
         for name, value, ok in (("epsilon", epsilon, epsilon > 0), ("taper_fraction", taper_fraction,
@@ -297,12 +298,20 @@ class AdaptiveInverseFRF(UpdateLaw):
         self._reverse_next = False    # the next secant pair reverses one Ĥ has learned (after a rollback)
         self.h0 = self.h.copy()
         self.corrections = 0
-        unexplained = (model.info or {}).get("unexplained_mean_db")
-        self.mean_gated = [] if self.mean_gate_db is None or unexplained is None else \
-            [p for p, db in enumerate(unexplained) if db is not None and db > self.mean_gate_db]
+        self.mean_gated = self._gated_outputs(model, target)
         self.mean_gated_outputs = [str(model.outputs[p]) for p in self.mean_gated]
         self.syu = np.zeros_like(self.h)                                        # Σ ΔY ΔUᴴ (F, P, M)
         self.suu = np.zeros((self.h.shape[0], self.h.shape[2], self.h.shape[2]), dtype=complex)   # Σ ΔU ΔUᴴ
+
+    def _gated_outputs(self, model, target) -> list:
+        """The outputs whose mean the first step leaves to the tests (``mean_gate_db``)."""
+        info = model.info or {}
+        db, mean = info.get("unexplained_mean_db"), info.get("unexplained_mean")
+        if self.mean_gate_db is None or db is None or mean is None:
+            return []
+        offset = target.mean(axis=0) - np.asarray(model.operating_point, dtype=np.float64)
+        return [p for p in range(target.shape[1])
+                if db[p] > self.mean_gate_db and np.sign(mean[p]) == np.sign(offset[p]) != 0]
 
     def reset_memory(self):
         self.previous = None
@@ -541,21 +550,14 @@ class AdaptiveInverseFRF(UpdateLaw):
         gain2 = np.sum(np.abs(self.h) ** 2, axis=(1, 2)) / min(self.h.shape[1:])
         return np.minimum(lam, gain2 * self.model_error2)
 
-    def _first_error(self, error):
-        """The first test's error as the law takes it: without its mean on the outputs the identification
-        found rectifying (``mean_gate_db``), in the step and in what the law remembers of the test (its
-        secant pair's response and the Anderson step's past error), so the target's mean counts as met
-        by that test until the next test measures the mean the motion makes; else ``error`` itself."""
-        if not self.mean_gated:
-            return error
-        out = error.copy()
-        out[:, self.mean_gated] -= out[:, self.mean_gated].mean(axis=0)
-        return out
-
     def correction(self, drive, error):
-        if self.corrections == 0:
-            error = self._first_error(error)
         self.corrections += 1
+        if self.corrections == 1 and self.mean_gated:
+            # the first step without the error's mean on the gated outputs, and nothing of this test (the zero
+            # drive) remembered: the next test measures the mean the motion makes, and the law starts from it
+            error = error.copy()
+            error[:, self.mean_gated] -= error[:, self.mean_gated].mean(axis=0)
+            return self._blocked_step(error) if self.is_blocked else self._step_for(error)
         if self.is_blocked:
             return self._blocked_correction(drive, error)
         self._learn(drive, error)
