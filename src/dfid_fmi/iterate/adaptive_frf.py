@@ -191,9 +191,11 @@ class AdaptiveInverseFRF(UpdateLaw):
         tests must take back. The first test (the zero drive, unless a first drive is given) is then not
         remembered: the secant pairs and the Anderson step start from the second, which has measured the
         mean the motion makes. Measured with −26 dB (see README): asym-damper 4/3 tests instead of 6/4, the
-        zoo's other cells the same (79 tests against 82); on asym-damper targets with a static offset a mean
-        drive must make, 41 tests over eight targets against 39 (one of them 10 instead of 6): the gate
-        cannot tell a mean the motion makes from a static offset in the same direction.
+        zoo's other cells the same (79 tests against 82), but the broadband half and full cars 4 tests
+        instead of 3 (the second test gains less without the first test's secant pair); on asym-damper
+        targets with a static offset a mean drive must make, 41 tests over eight targets against 39 (one of
+        them 10 instead of 6): the gate cannot tell a mean the motion makes from a static offset in the
+        same direction.
     """
 
     name = "adaptive-frf"
