@@ -703,14 +703,14 @@ def _model_for(spec, rig, target, progress):
 
 
 #: |mean(y − ŷ)| re the response's RMS [dB] above which the identification's message names an output
-RECTIFYING_DB = -26.0
+_RECTIFYING_DB = -26.0
 
 
 def _say_rectifying(spec, model) -> None:
     """Name the outputs whose mean under the excitation the linear model does not explain (a rectifying plant)."""
     unexplained = model.info.get("unexplained_mean_db") or []
     gate = spec.law.options.get("mean_gate_db") if spec.law.name == "adaptive-frf" else None
-    shown = [(name, db) for name, db in zip(model.outputs, unexplained) if db > (RECTIFYING_DB if gate is None else gate)]
+    shown = [(name, db) for name, db in zip(model.outputs, unexplained) if db > (_RECTIFYING_DB if gate is None else gate)]
     if not shown:
         return
     where = ", ".join(f"{name} by {db:.1f} dB re its RMS" for name, db in shown)

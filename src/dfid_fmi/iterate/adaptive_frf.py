@@ -313,7 +313,7 @@ class AdaptiveInverseFRF(UpdateLaw):
             return []
         offset = target.mean(axis=0) - np.asarray(model.operating_point, dtype=np.float64)
         return [p for p in range(target.shape[1])
-                if db[p] > self.mean_gate_db and np.sign(mean[p]) == np.sign(offset[p]) != 0]
+                if db[p] > self.mean_gate_db and offset[p] != 0 and np.sign(mean[p]) == np.sign(offset[p])]
 
     def reset_memory(self):
         self.previous = None
