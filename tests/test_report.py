@@ -1,7 +1,9 @@
 """`dfid report`: the HTML page of a run and of a campaign, its figures and links, and the page as a
 person sees it (rendered in headless Chromium where it is installed)."""
 
+import contextlib
 import html
+import io
 import json
 import re
 import shutil
@@ -73,7 +75,10 @@ def campaign_report(tmp_path_factory):
     out = folder / "out"
     df = run_campaign(folder / "c.toml", out, workers=2, progress=False)
     assert (df["status"] != "failed").all(), df["error"].tolist()
-    return out, write_html_report(out)
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        page = write_html_report(out, progress=True)
+    return out, page, err.getvalue()
 
 
 def _kinds(text):
@@ -119,7 +124,7 @@ def test_every_log_metric_is_drawn_and_acceptance_is_a_table(run_report):
 
 
 def test_campaign_report_links_every_case(campaign_report):
-    folder, page = campaign_report
+    folder, page, _ = campaign_report
     text = page.read_text()
     res = pd.read_csv(folder / "results.csv")
     assert "Iterations to threshold (method × plant" in text and "data:image/png;base64," in text
@@ -192,3 +197,14 @@ def test_report_renders_in_chromium(run_report, campaign_report, tmp_path):
         assert got["overflow"] == [], (page, width, got)
         if width == 1280:
             assert shot.is_file() and shot.stat().st_size > 10_000
+
+
+def test_campaign_report_shows_progress_per_case(campaign_report):
+    folder, page, err = campaign_report
+    res = pd.read_csv(folder / "results.csv")
+    lines = [line for line in err.splitlines() if line.startswith("report: case ")]
+    assert len(lines) == len(res), err
+    for i, (line, case) in enumerate(zip(lines, res["case"]), start=1):
+        assert line.startswith(f"report: case {i}/{len(res)} {case}: ") and line.endswith(" s)"), line
+        assert str(folder / res["folder"][i - 1] / "report.html") in line
+    assert re.search(rf"report: {len(res)} case page\(s\) and the campaign page in [0-9.]+ s", err), err

@@ -324,7 +324,7 @@ def _cmd_campaign(args) -> int:
 def _cmd_report(args) -> int:
     from .report import write_html_report
 
-    path = write_html_report(args.folder, args.out)
+    path = write_html_report(args.folder, args.out, progress=True)
     print(f"wrote {path}")
     return 0
 

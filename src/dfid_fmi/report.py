@@ -640,10 +640,13 @@ def _page(title: str, parts) -> str:
                       f"<h1>{_esc(title)}</h1>", *parts, "</body></html>"])
 
 
-def write_html_report(folder, out_path=None):
+def write_html_report(folder, out_path=None, *, progress: bool = False):
     """Self-contained HTML report of a campaign folder (``results.csv`` + ``cases/``) or of a single
     run folder (``log.csv``, ``drive.csv``, ``response.csv``); figures embedded. A campaign's page links
-    one page per case, written to ``cases/<case>/report.html``. Returns the page's path."""
+    one page per case, written to ``cases/<case>/report.html``. Returns the page's path.
+
+    ``progress``: print a line to stderr per case page written (case i of n, its name, seconds) and the
+    total: a case page draws five or more figures, about a second each, so a large campaign takes minutes."""
     from pathlib import Path
 
     from .errors import RunFolderError
@@ -658,7 +661,7 @@ def write_html_report(folder, out_path=None):
         RunFolder(run_dir).check_consistent()
     out_path = Path(out_path) if out_path else folder / "report.html"
     if (folder / "results.csv").is_file():
-        text = _page(f"dfid campaign report: {folder.name}", _campaign_parts(folder, out_path))
+        text = _page(f"dfid campaign report: {folder.name}", _campaign_parts(folder, out_path, progress))
     elif (folder / "log.csv").is_file():
         text = _page(f"dfid report: {folder.name}", _run_page(_Run(folder)))
     else:
@@ -673,8 +676,11 @@ def _write_atomic(path, text: str) -> None:
     atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
-def _campaign_parts(folder, out_path) -> list:
+def _campaign_parts(folder, out_path, progress: bool = False) -> list:
     """Results table (a link per case to its own page), iterations pivot and NEE histories of a campaign."""
+    import sys
+    import time
+
     import pandas as pd
 
     res = pd.read_csv(folder / "results.csv")
@@ -683,16 +689,23 @@ def _campaign_parts(folder, out_path) -> list:
     parts = [f"<p class='context'>campaign {_esc(name or folder.name)}: {len(res)} case(s): "
              + ", ".join(f"{n} {_esc(s)}" for s, n in res["status"].value_counts().items()) + "</p>"]
     links, errors = [], []
-    for _, row in res.iterrows():
+    t_start = time.perf_counter()
+    for i, (_, row) in enumerate(res.iterrows(), start=1):
         sub = folder / str(row["folder"])
         href = None
         if row["status"] != "failed" and (sub / "log.csv").is_file():
+            t0 = time.perf_counter()
             page = sub / "report.html"
             case_run = _Run(sub, row)
             _write_atomic(page, _page(f"dfid report: {row['case']}",
                                       [f"<p><a href='{_esc(_rel(out_path, page))}'>"
                                        "← campaign report</a></p>", *_run_page(case_run)]))
             href = _rel(page, out_path)
+            if progress:
+                print(f"report: case {i}/{len(res)} {row['case']}: {page} ({time.perf_counter() - t0:.1f} s)",
+                      file=sys.stderr, flush=True)
+        elif progress:
+            print(f"report: case {i}/{len(res)} {row['case']}: no page ({row['status']})", file=sys.stderr, flush=True)
         else:
             summ = _read_json(sub / "summary.json")
             errors.append((row["case"], summ.get("error") or row.get("error") or "no log"))
@@ -716,6 +729,9 @@ def _campaign_parts(folder, out_path) -> list:
         parts.append("<h2>Iterations to threshold (method × plant, mean over targets)</h2>"
                      + _html_table(piv, index=True))
         parts.append("<h2>NEE histories</h2>" + _nee_histories(folder, ok, name or folder.name))
+    if progress:
+        print(f"report: {len(links) - links.count(None)} case page(s) and the campaign page in "
+              f"{time.perf_counter() - t_start:.1f} s", file=sys.stderr, flush=True)
     return parts
 
 
