@@ -7,6 +7,7 @@ from .inverse_fir import InverseFIR, design_inverse_fir
 from .inverse_frf import InverseFRF
 from .limits import DriveLimits
 from .loop import DfidResult, run_dfid
+from .lure_model import LureModelIteration
 from .model_iteration import NonlinearModelIteration
 from .norm_optimal import ConjugateGradientPT, LineSearchPT, NormOptimalILC
 from .refit import RefitInverse
@@ -15,7 +16,7 @@ from .slices import parse_slice, slice_mask
 
 #: the update-law registry: CLI ``--method`` and campaign ``law`` names -> classes
 LAWS = {cls.name: cls for cls in (PTFxLMS, InverseFIR, InverseFRF, LineSearchPT, ConjugateGradientPT, NormOptimalILC,
-                                  RefitInverse, NonlinearModelIteration, AdaptiveInverseFRF)}
+                                  RefitInverse, NonlinearModelIteration, AdaptiveInverseFRF, LureModelIteration)}
 
 
 #: the law `dfid run` and campaigns use when none is named: the fewest physical tests on the zoo of
@@ -35,8 +36,8 @@ def make_law(method: str, step: float | None = None, *, rig=None, model=None, **
     """An update law by its registered name, from settings (see :meth:`UpdateLaw.options`).
 
     Laws that need more than settings take it from ``rig`` and ``model`` through their
-    :meth:`UpdateLaw.from_options` (``refit-inverse`` and ``nonlinear-model``: the identification
-    record; ``nonlinear-model`` also fits its NARX model there, ``narx_options`` keyword).
+    :meth:`UpdateLaw.from_options` (``refit-inverse``, ``nonlinear-model`` and ``lure-model``: the
+    identification record; ``nonlinear-model`` also fits its NARX model there, ``narx_options`` keyword).
     """
     if step is not None:
         options["step"] = step
@@ -45,6 +46,7 @@ def make_law(method: str, step: float | None = None, *, rig=None, model=None, **
 
 __all__ = ["UpdateLaw", "PTFxLMS", "InverseFIR", "InverseFRF", "run_dfid", "DfidResult", "DfidAborted",
            "LineSearchPT", "ConjugateGradientPT", "NormOptimalILC", "RefitInverse", "NonlinearModelIteration", "AdaptiveInverseFRF",
+           "LureModelIteration",
            "DriveLimits", "check_step", "law_class", "DEFAULT_LAW",
            "design_inverse_fir", "max_gain_squared", "pt_fxlms_batch", "pt_fxlms_per_sample",
            "slice_mask", "parse_slice", "LAWS", "make_law"]

@@ -1,0 +1,255 @@
+"""Iteration on a Lur'e model of the plant while it predicts the tests, then on the secant-updated FRF.
+
+The laws on a linear model take several tests on a plant whose nonlinear forces depend on its own
+motion (end stops, an asymmetric damper, friction): the linear model's step is wrong along the
+target's trajectory, and each test corrects only part of it. A :class:`~dfid_fmi.identify.lure.LureModel`
+(linear dynamics with a static nonlinearity of the output fed back, fitted on the identification
+record and refitted on every test) can predict those tests; then the drive that makes the *model*
+follow the target, with the model's error on the last test added to the target (the residual
+correction of model-based iteration, as in ``nonlinear-model``), is close to the drive the rig needs.
+
+A model is only worth its predictions, so the law judges it on every record it has:
+
+* **model stage**: the Lur'e model is used only while its free run predicts every record (the
+  identification and every test) at least ``margin_db`` better than the linear model does, and only
+  when the offline iteration on it reaches ``solve_db`` on the goal (a model that diverges on the goal
+  gives no step). There is no model stage when the model fails that test at set-up, or when the
+  linear model already predicts fresh data to ``linear_ok_db`` (−30 dB);
+* **secant stage**: otherwise the test is the step of an :class:`~.adaptive_frf.AdaptiveInverseFRF`
+  that has seen every test played (its multi-secant FRF and its Anderson step learn from the
+  model stage's tests too). The law hands over for good when a model-based test gains less than
+  ``gain_db`` on the best NEE so far (the model has stopped paying), when the model predicted that
+  test (out of sample: it was fitted before the test was played) no better than the linear model
+  did, or after a rollback.
+
+On a linear plant or one the Lur'e form does not describe (hysteresis), the model never beats the
+linear one by the margin and the law *is* adaptive-frf, test for test. SISO only.
+
+Measured on the zoo (``benchmarks/bench_zoo.py``, tests to −40 dB against adaptive-frf's):
+asym-damper 2/1 (6/4), bump-stop paper-like 2 (4), friction broadband 6 (11), the pad quarter car
+paper-like 4 (6); friction paper-like 12 (11); every other SISO cell the same. Each model-stage test
+costs seconds of computing on a 20 s record (the free run is O(K·Q): K rows, Q taps).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import DfidConfigError
+from ..metrics import nee_db
+from .adaptive_frf import AdaptiveInverseFRF
+from .base import UpdateLaw, check_step
+
+__all__ = ["LureModelIteration"]
+
+
+def _nee_dyn_db(error, reference) -> float:
+    """NEE [dB] of ``error`` with its mean removed, re ``reference`` with its mean removed."""
+    return float(nee_db(error - error.mean(axis=0), reference - reference.mean(axis=0)))
+
+
+class LureModelIteration(UpdateLaw):
+    """Model-based steps on a refitted Lur'e model while it predicts the tests; adaptive-frf steps after.
+
+    Parameters
+    ----------
+    step : float
+        β of both stages: the model stage plays ``β`` times its drive change, the secant stage is adaptive-frf
+        with this step (default 1).
+    inner_iter : int
+        Offline iterations on the model per test (adaptive-frf on the model; default 20).
+    structure : {"auto", "one-path", "two-path"}
+        The Lur'e structure (:func:`~dfid_fmi.identify.lure.fit_lure`).
+    n_alt : int
+        Alternations of the Lur'e fit.
+    margin_db : float
+        The model is used only while its free run predicts every record at least this much better than
+        the linear model [dB] (default 10). Measured on the zoo: where the model paid (asym-damper, bump-stop
+        paper-like, friction, the pad quarter car paper-like) it fitted the identification record 17–34 dB
+        better than the linear model; on bouc-wen broadband (hysteresis, which a static nonlinearity does
+        not describe) 6.6 dB better, and its first test was −5.7 dB against the secant stage's −10.6.
+    gain_db : float
+        Hand over to the secant stage for good when a model-based test gains less than this on the best
+        dynamic NEE so far [dB] (default 6).
+    solve_db : float
+        A model-based step needs the offline iteration to reach this dynamic NEE on the goal [dB]
+        (default −20); otherwise the test is the secant stage's.
+    linear_ok_db : float
+        No model stage when the linear model already predicts fresh data this well
+        (``model.quality["fresh"]`` at or below it [dB], default −30): its first step then leaves about that
+        error and the secant stage finishes in a test or two, while the Lur'e model, which fits the
+        identification record better even on a linear plant (its feedback path lengthens the FIR's tail),
+        was measured to cost a test there (the zoo's lightly damped plant: 2 tests instead of 1).
+    predict_check : bool
+        Hand over when the model predicted its last test no better than the linear model (default True).
+    refit : bool
+        Refit the Lur'e model on the identification record and every test before each step (default True).
+    lure : LureModel, optional
+        A fitted model (default: fitted on ``id_data`` at set-up).
+    id_data : list of (drive, response)
+        The identification record(s) (``make_law`` takes them from the model, or plays the excitation again).
+    """
+
+    name = "lure-model"
+    objects = ("lure", "id_data")
+    scale_recovers = True
+
+    def __init__(self, step: float = 1.0, inner_iter: int = 20, structure: str = "auto", n_alt: int = 12,
+                 margin_db: float = 10.0, gain_db: float = 6.0, solve_db: float = -20.0, linear_ok_db: float = -30.0,
+                 predict_check: bool = True, refit: bool = True,
+                 lure=None, id_data=None):
+        super().__init__()
+        self.step = check_step(step, self.name)
+        if isinstance(inner_iter, bool) or not isinstance(inner_iter, (int, np.integer)) or inner_iter < 1:
+            raise DfidConfigError(f"lure-model: inner_iter must be an integer >= 1, got {inner_iter!r}",
+                                  field="inner_iter")
+        if structure not in ("auto", "one-path", "two-path"):
+            raise DfidConfigError(f"lure-model: structure must be 'auto', 'one-path' or 'two-path', got {structure!r}",
+                                  field="structure")
+        if isinstance(n_alt, bool) or not isinstance(n_alt, (int, np.integer)) or n_alt < 1:
+            raise DfidConfigError(f"lure-model: n_alt must be an integer >= 1, got {n_alt!r}", field="n_alt")
+        for name, value in (("margin_db", margin_db), ("gain_db", gain_db), ("solve_db", solve_db),
+                            ("linear_ok_db", linear_ok_db)):
+            if not np.isfinite(value):
+                raise DfidConfigError(f"lure-model: {name} must be a finite number [dB], got {value!r}", field=name)
+        self.inner_iter, self.structure, self.n_alt = int(inner_iter), structure, int(n_alt)
+        self.margin_db, self.gain_db, self.solve_db = float(margin_db), float(gain_db), float(solve_db)
+        self.linear_ok_db = float(linear_ok_db)
+        self.predict_check = bool(predict_check)
+        self.refit = bool(refit)
+        self.lure = lure
+        self.id_data = [(np.asarray(u, dtype=np.float64).reshape(-1), np.asarray(y, dtype=np.float64).reshape(-1))
+                        for u, y in (id_data or [])]
+
+    @classmethod
+    def from_options(cls, options, *, rig=None, model=None):
+        """Settings plus the identification record of ``model`` (kept in memory, or played again on ``rig``)."""
+        from ..identify.narx import identification_data
+
+        settings, objects = cls.split_objects(options)
+        cls.check_options(settings)
+        if "id_data" not in objects and "lure" not in objects:
+            if rig is None or model is None:
+                raise DfidConfigError("the lure-model law needs the rig and its LinearModel", field="law")
+            objects["id_data"] = [identification_data(rig, model)]
+        return cls(**settings, **objects)
+
+    def _setup(self, model, target):
+        from ..identify.lure import fit_lure
+
+        self._require_siso(model)
+        if self.lure is None and not self.id_data:
+            raise DfidConfigError("lure-model: needs a fitted LureModel (lure) or the identification record (id_data)",
+                                  field="id_data")
+        self.target = target
+        self.y0 = float(np.asarray(model.operating_point, dtype=np.float64).reshape(-1)[0]) \
+            if model.operating_point is not None else 0.0
+        fresh = (model.quality or {}).get("fresh")
+        self.linear_good = fresh is not None and bool(np.isfinite(fresh)) and fresh <= self.linear_ok_db
+        if self.lure is None and not self.linear_good:
+            self.lure = fit_lure(self.id_data, model.n_taps, model.step_size, self.y0, g0=model.taps[:, 0, 0],
+                                 structure=self.structure, n_alt=self.n_alt)
+        self.secant = AdaptiveInverseFRF(step=self.step)
+        self.secant.setup(model, target, self.mask)
+        self.tests: list = []            # (drive, response) of every test seen, the zero-drive test included
+        self.stage = "model"
+        self.best_db = np.inf
+        self.last_was_model = False
+        self.stages = ""                 # one letter per correction: M (model step), S (secant step)
+        self.checks: list = []           # per correction: (model's free-run NEE, linear model's NEE) [dB], mean
+        self.inner_db: list = []         # per model step: the offline iteration's NEE on the goal [dB]
+        self.predicted_db: list = []     # per model-stage test: (Lur'e, linear) NEE of its prediction [dB]
+        self.model_ok = not self.linear_good and self._judge()
+        if not self.model_ok:            # a model that fails at set-up is not used at all
+            self.stage = "secant"
+
+    def _judge(self) -> bool:
+        """Does the Lur'e model predict every record at least ``margin_db`` better than the linear model?"""
+        recs = self.id_data + [(u, y) for u, y in self.tests if np.any(u)]
+        if not recs:
+            return False
+        pairs = []
+        for u, y in recs:
+            sim = self.lure.simulate(u)[:, 0]
+            if not np.all(np.isfinite(sim)):
+                self.checks.append((None, None))            # the free run diverged
+                return False
+            lin = self.model.predict(u[:, None])[:, 0]
+            pairs.append((_nee_dyn_db(sim - y, y), _nee_dyn_db(lin - y, y)))
+        own, linear = float(np.mean([a for a, _ in pairs])), float(np.mean([b for _, b in pairs]))
+        self.checks.append((round(own, 1), round(linear, 1)))
+        return all(a < b - self.margin_db for a, b in pairs)
+
+    def rejected(self, drive, error):
+        self.secant.rejected(drive, error)
+        self.stage = "secant"
+
+    def reset_memory(self):
+        self.secant.reset_memory()
+
+    def _solve(self, goal, u0):
+        """Offline adaptive-frf iteration on the Lur'e model towards ``goal`` (K,), from ``u0``: (best drive, NEE)."""
+        law = AdaptiveInverseFRF()
+        law.setup(self.model, goal[:, None], self.mask)
+        u = u0.copy()
+        best_db, best_u = np.inf, u0.copy()
+        for _ in range(self.inner_iter):
+            sim = self.lure.simulate(u)[:, 0]
+            if not np.all(np.isfinite(sim)):
+                break
+            e = goal - sim
+            db = _nee_dyn_db(e, goal)
+            if db < best_db:
+                best_db, best_u = db, u.copy()
+            if db < -70.0:
+                break
+            u = u + law.correction(u[:, None], e[:, None])[:, 0]
+        return best_u, best_db
+
+    def correction(self, drive, error):
+        from ..identify.lure import fit_lure
+
+        secant_step = self.secant.correction(drive, error)          # it learns from every test
+        db = _nee_dyn_db(error[:, 0], self.target[:, 0])
+        gained, self.best_db = self.best_db - db, min(self.best_db, db)
+        u = np.asarray(drive, dtype=np.float64)[:, 0].copy()
+        y = (self.target - error)[:, 0]
+        self.tests.append((u, y.copy()))
+        if self.stage == "model" and self.last_was_model:
+            # the model's own test, predicted before it was played: out of sample, on the target's trajectory
+            sim = self.lure.simulate(u)[:, 0]
+            lin = self.model.predict(u[:, None])[:, 0]
+            self.predicted_db.append((round(_nee_dyn_db(sim - y, y), 1) if np.all(np.isfinite(sim)) else None,
+                                      round(_nee_dyn_db(lin - y, y), 1)))
+            own, linear = self.predicted_db[-1]
+            if gained < self.gain_db or own is None or (self.predict_check and own >= linear):
+                self.stage = "secant"
+        if self.stage == "model" and self.refit and len(self.tests) > 1 and np.any(u):
+            self.lure = fit_lure(self.id_data + [(a, b) for a, b in self.tests if np.any(a)], self.model.n_taps,
+                                 self.model.step_size, self.y0, g0=self.model.taps[:, 0, 0], structure=self.structure,
+                                 n_alt=self.n_alt)
+            self.model_ok = self._judge()
+        self.last_was_model = False
+        if self.stage == "model" and self.model_ok:
+            sim = self.lure.simulate(u)[:, 0]
+            goal = self.target[:, 0] - (y - sim)                       # the model's error on this test added
+            new_u, inner_db = self._solve(goal, u)
+            self.inner_db.append(round(inner_db, 1))
+            if inner_db <= self.solve_db:
+                self.last_was_model = True
+                self.stages += "M"
+                return self.step * (new_u - u)[:, None]
+        self.stages += "S"
+        return secant_step
+
+    def describe(self):
+        lure = self.lure
+        return {**super().describe(), "inner_iter": self.inner_iter, "structure": self.structure,
+                "n_alt": self.n_alt, "margin_db": self.margin_db, "gain_db": self.gain_db, "solve_db": self.solve_db,
+                "linear_ok_db": self.linear_ok_db, "refit": self.refit, "stages": getattr(self, "stages", ""),
+                "structure_used": None if lure is None else lure.structure,
+                "model_fit_db": None if lure is None or not np.isfinite(lure.info.get("fit_db", np.inf))
+                else float(lure.info["fit_db"]),
+                "checks_db": [list(c) for c in getattr(self, "checks", [])],
+                "inner_db": list(getattr(self, "inner_db", [])),
+                "predicted_db": [list(c) for c in getattr(self, "predicted_db", [])]}

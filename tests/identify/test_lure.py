@@ -1,0 +1,83 @@
+"""Lur'e models: linear dynamics with a static nonlinearity of the output fed back."""
+
+import numpy as np
+import pytest
+
+from dfid_fmi.errors import DfidConfigError
+from dfid_fmi.identify import LureModel, band_limited_noise, fit_lure
+from dfid_fmi.identify.lure import BASIS
+from dfid_fmi.metrics import nee_db
+
+
+def _nee_dyn(sim, y):
+    e = sim - y
+    return nee_db(e - e.mean(), y - y.mean())
+
+
+@pytest.fixture(scope="module")
+def asym():
+    """The zoo's asymmetric damper, identified as `dfid run` does, and a fresh excitation's record."""
+    from dfid_fmi.identify.narx import identification_data
+    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    rig = zoo_rig("asym-damper")
+    model = identify_model(IdentificationSpec(), rig, zoo_targets("asym-damper", duration_s=10.0)["paper-like"],
+                           progress=False)
+    info = model.info
+    fresh = band_limited_noise(info["duration_s"], rig.step_size, tuple(info["band_hz"]), 1.0, seed=info["seed"] + 1,
+                               n_channels=1, tail_s=1.0) * np.asarray(info["rms"])
+    return rig, model, identification_data(rig, model), (fresh, rig.play(fresh))
+
+
+def test_predicts_fresh_data_of_a_rectifying_damper_far_better_than_the_linear_model(asym):
+    rig, model, (u, y), (u2, y2) = asym
+    lure = fit_lure([(u, y)], model.n_taps, rig.step_size, float(model.operating_point[0]), g0=model.taps[:, 0, 0])
+    own = _nee_dyn(lure.simulate(u2)[:, 0], y2[:, 0])
+    linear = _nee_dyn(model.predict(u2)[:, 0], y2[:, 0])
+    # measured: -48.0 dB against the linear model's -16.7 dB
+    assert own < linear - 20 and own < -35, (own, linear)
+    assert lure.simulate(u2).shape == (u2.shape[0], 1)
+
+
+def test_auto_keeps_the_structure_that_runs_its_records_best(asym):
+    rig, model, (u, y), _ = asym
+    lure = fit_lure([(u, y)], model.n_taps, rig.step_size, float(model.operating_point[0]), g0=model.taps[:, 0, 0])
+    scores = lure.info["structures_db"]
+    assert set(scores) == {"one-path", "two-path"}
+    assert lure.structure == min(scores, key=scores.get)
+    assert lure.info["fit_db"] == scores[lure.structure]
+    if lure.structure == "one-path":
+        assert lure.g_f is lure.g_u
+
+
+def _damped_fir(n, h, f_hz=3.0, zeta=0.1):
+    t = np.arange(n) * h
+    wd = 2 * np.pi * f_hz * np.sqrt(1 - zeta ** 2)
+    return h * np.exp(-zeta * 2 * np.pi * f_hz * t) * np.sin(wd * t)
+
+
+def test_a_divergent_free_run_is_nan_from_where_it_leaves_the_data():
+    h = 0.001
+    g = _damped_fir(400, h)
+    theta = np.zeros(2 * len(BASIS))
+    theta[BASIS.index(("x^3", 0.0))] = -1e6                      # a softening spring that runs away
+    model = LureModel(g, g, theta, y_scale=1e-3, v_scale=1.0, step_size=h)
+    y = model.simulate(np.ones(2000) * 10.0)[:, 0]
+    first = int(np.argmax(np.isnan(y)))
+    assert first > 0 and np.all(np.isfinite(y[:first])) and np.all(np.isnan(y[first:]))
+    assert np.all(np.abs(y[:first]) <= 1e3 * model.y_scale)
+
+
+def test_errors_name_the_setting():
+    u = np.ones(100)
+    with pytest.raises(DfidConfigError, match="structure must be") as exc:
+        fit_lure([(u, u)], 10, 0.001, structure="three-path")
+    assert exc.value.field == "structure"
+    with pytest.raises(DfidConfigError, match="n_alt") as exc:
+        fit_lure([(u, u)], 10, 0.001, n_alt=0)
+    with pytest.raises(DfidConfigError, match="single-input single-output") as exc:
+        fit_lure([(np.ones((100, 2)), u)], 10, 0.001)
+    assert exc.value.field == "records"
+    with pytest.raises(DfidConfigError, match="non-zero drive"):
+        fit_lure([(np.zeros(100), u)], 10, 0.001)

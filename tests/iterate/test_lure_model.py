@@ -1,0 +1,95 @@
+"""lure-model: steps on a refitted Lur'e model while it predicts the tests, adaptive-frf steps after."""
+
+import json
+
+import numpy as np
+import pytest
+
+from dfid_fmi.errors import DfidConfigError
+from dfid_fmi.identify import LinearModel
+from dfid_fmi.iterate import AdaptiveInverseFRF, LureModelIteration, make_law, run_dfid
+
+
+def _cell(name, kind="paper-like", duration_s=10.0):
+    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    rig = zoo_rig(name)
+    target = zoo_targets(name, duration_s=duration_s)[kind]
+    return rig, target, identify_model(IdentificationSpec(), rig, target, progress=False)
+
+
+@pytest.fixture(scope="module")
+def asym():
+    return _cell("asym-damper")
+
+
+def _run(rig, target, model, law, max_iter=6):
+    return run_dfid(rig, target, law, model=model, max_iter=max_iter, threshold_db=-40.0, threshold_on="nee_dyn",
+                    progress=False)
+
+
+def test_a_rectifying_damper_takes_fewer_tests_than_on_the_linear_model(asym):
+    rig, target, model = asym
+    lure = make_law("lure-model", rig=rig, model=model)
+    with_model = _run(rig, target, model, lure)
+    secant = _run(rig, target, model, make_law("adaptive-frf", rig=rig, model=model))
+    first, first_secant = with_model.log["nee_dyn_db"][1], secant.log["nee_dyn_db"][1]
+    # measured on this 10 s target: -49.4 dB at the first test against -8.4 (adaptive-frf: 4 tests)
+    assert lure.stages.startswith("M")
+    assert first < first_secant - 20, (first, first_secant)
+    assert with_model.iterations_to_threshold is not None and with_model.iterations_to_threshold <= 2
+    assert secant.iterations_to_threshold is None or with_model.iterations_to_threshold < secant.iterations_to_threshold
+    json.dumps(lure.describe(), allow_nan=False)                   # the log's law record is strict JSON
+
+
+def test_it_hands_over_to_the_secant_stage_and_stays_there(asym):
+    rig, target, model = asym
+    law = make_law("lure-model", rig=rig, model=model, gain_db=1e3)    # no model test can gain that much
+    res = run_dfid(rig, target, law, model=model, max_iter=4, threshold_db=-300.0, threshold_on="nee_dyn",
+                   progress=False)
+    assert law.stages[0] == "M" and set(law.stages[1:]) == {"S"}, law.stages
+    assert len(law.predicted_db) == 1                    # the model's own test, predicted before it was played
+    assert res.log["nee_dyn_db"].min() < res.log["nee_dyn_db"][1]
+
+
+def test_where_the_linear_model_is_good_it_is_adaptive_frf_test_for_test():
+    rig, target, model = _cell("lightly-damped", duration_s=5.0)
+    assert model.quality["fresh"] <= -30.0
+    law = make_law("lure-model", rig=rig, model=model)
+    a = _run(rig, target, model, law, max_iter=3).log["nee_dyn_db"].to_numpy()
+    b = _run(rig, target, model, AdaptiveInverseFRF(), max_iter=3).log["nee_dyn_db"].to_numpy()
+    assert np.array_equal(a, b)
+    assert law.linear_good and law.lure is None and set(law.stages) == {"S"}
+
+
+def test_a_model_that_does_not_beat_the_linear_one_by_the_margin_is_not_used(asym):
+    rig, target, model = asym
+    law = make_law("lure-model", rig=rig, model=model, margin_db=200.0)
+    a = _run(rig, target, model, law, max_iter=3).log["nee_dyn_db"].to_numpy()
+    b = _run(rig, target, model, AdaptiveInverseFRF(), max_iter=3).log["nee_dyn_db"].to_numpy()
+    assert np.array_equal(a, b) and set(law.stages) == {"S"}
+    assert law.checks and law.checks[0][0] < law.checks[0][1]    # better than linear, but not by 200 dB
+
+
+@pytest.mark.parametrize("option, value", [("inner_iter", 0), ("structure", "three-path"), ("n_alt", 0),
+                                           ("margin_db", float("nan")), ("step", 0.0)])
+def test_bad_options_name_the_option(option, value):
+    with pytest.raises(DfidConfigError) as exc:
+        LureModelIteration(**{option: value})
+    assert exc.value.field == option
+
+
+def test_several_channels_or_no_record_are_refused():
+    taps = np.zeros((8, 2, 2))
+    taps[1] = np.eye(2)
+    model = LinearModel(taps=taps, step_size=0.001, inputs=("a", "b"), outputs=("x", "y"),
+                        operating_point=np.zeros(2))
+    with pytest.raises(DfidConfigError, match="single-input single-output"):
+        LureModelIteration(id_data=[(np.ones(100), np.ones(100))]).setup(model, np.zeros((100, 2)))
+    siso = LinearModel(taps=taps[:, :1, :1], step_size=0.001, operating_point=np.zeros(1))
+    with pytest.raises(DfidConfigError, match="identification record") as exc:
+        LureModelIteration().setup(siso, np.zeros((100, 1)))
+    assert exc.value.field == "id_data"
+    with pytest.raises(DfidConfigError, match="needs the rig"):
+        make_law("lure-model")
