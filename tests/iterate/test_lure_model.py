@@ -73,23 +73,29 @@ def test_a_model_that_does_not_beat_the_linear_one_by_the_margin_is_not_used(asy
 
 
 @pytest.mark.parametrize("option, value", [("inner_iter", 0), ("structure", "three-path"), ("n_alt", 0),
-                                           ("margin_db", float("nan")), ("step", 0.0)])
+                                           ("margin_db", float("nan")), ("step", 0.0), ("max_samples", 0)])
 def test_bad_options_name_the_option(option, value):
     with pytest.raises(DfidConfigError) as exc:
         LureModelIteration(**{option: value})
     assert exc.value.field == option
 
 
-def test_several_channels_or_no_record_are_refused():
+def test_without_a_model_stage_it_is_adaptive_frf_and_says_why(linear_rig, model, target):
+    """Several channels, no identification record, a record longer than max_samples: the secant stage alone."""
     taps = np.zeros((8, 2, 2))
     taps[1] = np.eye(2)
-    model = LinearModel(taps=taps, step_size=0.001, inputs=("a", "b"), outputs=("x", "y"),
-                        operating_point=np.zeros(2))
-    with pytest.raises(DfidConfigError, match="single-input single-output"):
-        LureModelIteration(id_data=[(np.ones(100), np.ones(100))]).setup(model, np.zeros((100, 2)))
-    siso = LinearModel(taps=taps[:, :1, :1], step_size=0.001, operating_point=np.zeros(1))
-    with pytest.raises(DfidConfigError, match="identification record") as exc:
-        LureModelIteration().setup(siso, np.zeros((100, 1)))
-    assert exc.value.field == "id_data"
-    with pytest.raises(DfidConfigError, match="needs the rig"):
-        make_law("lure-model")
+    mimo = LinearModel(taps=taps, step_size=0.001, inputs=("a", "b"), outputs=("x", "y"), operating_point=np.zeros(2))
+    law = LureModelIteration(id_data=[(np.ones(100), np.ones(100))])
+    law.setup(mimo, np.zeros((100, 2)))
+    assert law.describe()["model_stage"].startswith("none: the model has several channels")
+    loaded = LinearModel(taps=model.taps, step_size=model.step_size, inputs=model.inputs, outputs=model.outputs,
+                         operating_point=model.operating_point)
+    law = make_law("lure-model", rig=linear_rig, model=loaded)        # no record in memory: none played again
+    assert law.id_data == []
+    res = _run(linear_rig, target, loaded, law, max_iter=2)
+    ref = _run(linear_rig, target, loaded, AdaptiveInverseFRF(), max_iter=2)
+    assert np.array_equal(res.log["nee_dyn_db"].to_numpy(), ref.log["nee_dyn_db"].to_numpy())
+    assert law.describe()["model_stage"] == "none: no identification record (a model loaded from a file keeps none)"
+    law = LureModelIteration(id_data=[(np.ones(100), np.ones(100))], max_samples=50)
+    law.setup(loaded, np.zeros((100, 1)))
+    assert "max_samples = 50" in law.describe()["model_stage"]

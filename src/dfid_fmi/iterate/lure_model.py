@@ -23,7 +23,10 @@ A model is only worth its predictions, so the law judges it on every record it h
   did, or after a rollback.
 
 On a linear plant or one the Lur'e form does not describe (hysteresis), the model never beats the
-linear one by the margin and the law *is* adaptive-frf, test for test. SISO only.
+linear one by the margin and the law *is* adaptive-frf, test for test. So it is wherever there is no
+model stage: several channels (Lur'e models here are SISO), a model without its identification record,
+records longer than ``max_samples``, or a linear model that already predicts fresh data to
+``linear_ok_db``; ``describe()["model_stage"]`` says which.
 
 Measured on the zoo (``benchmarks/bench_zoo.py``, tests to −40 dB against adaptive-frf's):
 asym-damper 2/1 (6/4), bump-stop paper-like 2 (4), friction broadband 6 (11), the pad quarter car
@@ -84,10 +87,13 @@ class LureModelIteration(UpdateLaw):
         Hand over when the model predicted its last test no better than the linear model (default True).
     refit : bool
         Refit the Lur'e model on the identification record and every test before each step (default True).
+    max_samples : int
+        No model stage for records longer than this [rows] (default 200 000: 200 s at 1 kHz): the model's free
+        run costs O(rows × taps) per offline iteration.
     lure : LureModel, optional
         A fitted model (default: fitted on ``id_data`` at set-up).
     id_data : list of (drive, response)
-        The identification record(s) (``make_law`` takes them from the model, or plays the excitation again).
+        The identification record(s) (``make_law`` takes the one the model keeps in memory).
     """
 
     name = "lure-model"
@@ -96,7 +102,7 @@ class LureModelIteration(UpdateLaw):
 
     def __init__(self, step: float = 1.0, inner_iter: int = 20, structure: str = "auto", n_alt: int = 12,
                  margin_db: float = 10.0, gain_db: float = 6.0, solve_db: float = -20.0, linear_ok_db: float = -30.0,
-                 predict_check: bool = True, refit: bool = True,
+                 predict_check: bool = True, refit: bool = True, max_samples: int = 200_000,
                  lure=None, id_data=None):
         super().__init__()
         self.step = check_step(step, self.name)
@@ -116,6 +122,10 @@ class LureModelIteration(UpdateLaw):
         self.margin_db, self.gain_db, self.solve_db = float(margin_db), float(gain_db), float(solve_db)
         self.linear_ok_db = float(linear_ok_db)
         self.predict_check = bool(predict_check)
+        if isinstance(max_samples, bool) or not isinstance(max_samples, (int, np.integer)) or max_samples < 1:
+            raise DfidConfigError(f"lure-model: max_samples must be an integer >= 1, got {max_samples!r}",
+                                  field="max_samples")
+        self.max_samples = int(max_samples)
         self.refit = bool(refit)
         self.lure = lure
         self.id_data = [(np.asarray(u, dtype=np.float64).reshape(-1), np.asarray(y, dtype=np.float64).reshape(-1))
@@ -123,30 +133,40 @@ class LureModelIteration(UpdateLaw):
 
     @classmethod
     def from_options(cls, options, *, rig=None, model=None):
-        """Settings plus the identification record of ``model`` (kept in memory, or played again on ``rig``)."""
-        from ..identify.narx import identification_data
-
+        """Settings plus the identification record ``model`` keeps in memory (``model.data``, as
+        :func:`~dfid_fmi.spec.identify_model` leaves it). A model without one (loaded from a file) gets no model
+        stage: the record is not played again, which would cost a rig its identification time."""
         settings, objects = cls.split_objects(options)
         cls.check_options(settings)
-        if "id_data" not in objects and "lure" not in objects:
-            if rig is None or model is None:
-                raise DfidConfigError("the lure-model law needs the rig and its LinearModel", field="law")
-            objects["id_data"] = [identification_data(rig, model)]
+        data = getattr(model, "data", None) if model is not None else None
+        if "id_data" not in objects and "lure" not in objects and data is not None:
+            objects["id_data"] = [data]
         return cls(**settings, **objects)
+
+    def _no_model_stage(self, model, target):
+        """Why there is no model stage (a sentence), or None."""
+        if model.taps.shape[1:] != (1, 1):
+            return f"the model has several channels ({list(model.inputs)} -> {list(model.outputs)}): Lur'e models are SISO"
+        if self.linear_good:
+            return (f"the linear model predicts fresh data to {model.quality['fresh']:.1f} dB "
+                    f"(linear_ok_db = {self.linear_ok_db:g})")
+        if self.lure is None and not self.id_data:
+            return "no identification record (a model loaded from a file keeps none)"
+        if self.lure is None and max(u.size for u, _ in self.id_data) > self.max_samples \
+                or target.shape[0] > self.max_samples:
+            return f"records longer than max_samples = {self.max_samples} rows (the free run costs O(rows x taps))"
+        return None
 
     def _setup(self, model, target):
         from ..identify.lure import fit_lure
 
-        self._require_siso(model)
-        if self.lure is None and not self.id_data:
-            raise DfidConfigError("lure-model: needs a fitted LureModel (lure) or the identification record (id_data)",
-                                  field="id_data")
         self.target = target
         self.y0 = float(np.asarray(model.operating_point, dtype=np.float64).reshape(-1)[0]) \
             if model.operating_point is not None else 0.0
         fresh = (model.quality or {}).get("fresh")
         self.linear_good = fresh is not None and bool(np.isfinite(fresh)) and fresh <= self.linear_ok_db
-        if self.lure is None and not self.linear_good:
+        self.no_model_reason = self._no_model_stage(model, target)
+        if self.lure is None and self.no_model_reason is None:
             self.lure = fit_lure(self.id_data, model.n_taps, model.step_size, self.y0, g0=model.taps[:, 0, 0],
                                  structure=self.structure, n_alt=self.n_alt)
         self.secant = AdaptiveInverseFRF(step=self.step)
@@ -159,7 +179,11 @@ class LureModelIteration(UpdateLaw):
         self.checks: list = []           # per correction: (model's free-run NEE, linear model's NEE) [dB], mean
         self.inner_db: list = []         # per model step: the offline iteration's NEE on the goal [dB]
         self.predicted_db: list = []     # per model-stage test: (Lur'e, linear) NEE of its prediction [dB]
-        self.model_ok = not self.linear_good and self._judge()
+        self.model_ok = self.no_model_reason is None and self._judge()
+        if self.no_model_reason is None and not self.model_ok:
+            self.no_model_reason = (f"the Lur'e model does not predict its records {self.margin_db:g} dB better than "
+                                    "the linear model" if self.checks and self.checks[-1][0] is not None
+                                    else "the Lur'e model's free run diverges on its records")
         if not self.model_ok:            # a model that fails at set-up is not used at all
             self.stage = "secant"
 
@@ -210,6 +234,9 @@ class LureModelIteration(UpdateLaw):
         from ..identify.lure import fit_lure
 
         secant_step = self.secant.correction(drive, error)          # it learns from every test
+        if self.stage == "secant":                                  # for good: nothing more to keep
+            self.stages += "S"
+            return secant_step
         db = _nee_dyn_db(error[:, 0], self.target[:, 0])
         gained, self.best_db = self.best_db - db, min(self.best_db, db)
         u = np.asarray(drive, dtype=np.float64)[:, 0].copy()
@@ -246,7 +273,10 @@ class LureModelIteration(UpdateLaw):
         lure = self.lure
         return {**super().describe(), "inner_iter": self.inner_iter, "structure": self.structure,
                 "n_alt": self.n_alt, "margin_db": self.margin_db, "gain_db": self.gain_db, "solve_db": self.solve_db,
-                "linear_ok_db": self.linear_ok_db, "refit": self.refit, "stages": getattr(self, "stages", ""),
+                "linear_ok_db": self.linear_ok_db, "predict_check": self.predict_check, "refit": self.refit,
+                "max_samples": self.max_samples, "stages": getattr(self, "stages", ""),
+                "model_stage": "used" if getattr(self, "no_model_reason", None) is None
+                else f"none: {self.no_model_reason}",
                 "structure_used": None if lure is None else lure.structure,
                 "model_fit_db": None if lure is None or not np.isfinite(lure.info.get("fit_db", np.inf))
                 else float(lure.info["fit_db"]),
