@@ -4,7 +4,7 @@
 
 A reference, not a law: the update laws see the rig only through the tests they play, and this
 script plays the rig many more times. Every cell starts as ``bench_zoo.py`` does (the default
-identification, then the default law's first test from a zero drive). From that drive, each further
+identification, then adaptive-frf's first test from a zero drive). From that drive, each further
 "test" is one exact Newton step: the correction ``Δu`` solves ``J Δu = e`` for the error ``e`` of the
 current test, ``J`` the rig's tangent-linear operator along the current drive (the response to a
 drive change that is small enough to be linear, by a forward finite difference of relative size
@@ -16,7 +16,7 @@ What the table says: where exact Newton reaches -40 dB within a few tests, a law
 model of the plant (the Jacobian along the trajectory, time-varying) could too; where even exact
 Newton does not, a step from any local linear model overshoots or stalls there (non-smooth plants:
 stick-slip, the steps are too large for the tangent), and the secant information the tests give is
-what converges. The default law's count from the same identification is beside it.
+what converges. adaptive-frf's count from the same identification is beside it.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def _nee_dyn_db(error, target) -> float:
 
 def newton_cell(rig, target, model, steps: int = 5, krylov: int = 40, threshold_db: float = -40.0,
                 rel_step: float = 1e-4) -> dict:
-    """Exact-tangent Newton steps from the default law's first test (see the module docstring).
+    """Exact-tangent Newton steps from adaptive-frf's first test (see the module docstring).
 
     Returns ``{"nee_dyn_db": [test 0, test 1, ...], "iterations": first test at or below the threshold
     or None, "oracle_plays": int}``."""
@@ -90,7 +90,7 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=20.0, help="target length [s]")
     ap.add_argument("--steps", type=int, default=5, help="Newton steps after the first test")
     ap.add_argument("--krylov", type=int, default=40, help="GMRES matrix-vector products (rig plays) per step")
-    ap.add_argument("--max-iter", type=int, default=15, help="tests of the default law")
+    ap.add_argument("--max-iter", type=int, default=15, help="tests of adaptive-frf")
     ap.add_argument("--out", default="results/newton")
     args = ap.parse_args(argv)
     rows = []

@@ -112,7 +112,11 @@ def test_a_rectifying_output_is_named_when_the_model_is_identified(capsys):
     _say_rectifying(SimpleNamespace(law=LawSpec()), model)
     err = capsys.readouterr().err
     assert "y1 by -15.1 dB" in err and "y2" not in err and "may overshoot it" in err
-    _say_rectifying(SimpleNamespace(law=LawSpec(options={"mean_gate_db": -26.0})), model)
+    assert "lure-model's Lur'e model makes such a mean from the motion" in err          # the default law
+    _say_rectifying(SimpleNamespace(law=LawSpec("adaptive-frf", options={"mean_gate_db": -26.0})), model)
     assert "first step leaves the target's mean there to the tests" in capsys.readouterr().err
+    _say_rectifying(SimpleNamespace(law=LawSpec("adaptive-frf")), model)
+    err = capsys.readouterr().err
+    assert "may overshoot it" in err and "Lur'e" not in err
     _say_rectifying(SimpleNamespace(law=LawSpec()), SimpleNamespace(outputs=("y",), info={}))   # an older model
     assert capsys.readouterr().err == ""

@@ -695,7 +695,9 @@ def _model_for(spec, rig, target, progress):
               f"linear at this level, or the excitation does not reach it): the {spec.law.name} law will lean on "
               "the tests it plays" + (" (its secant update refines the model after every test)"
                                       if spec.law.name == "adaptive-frf" else
-                                      "; adaptive-frf, which refines the model after every test, usually needs "
+                                      " (it tries a Lur'e model of the nonlinearity first, and its secant stage "
+                                      "refines the linear model after every test)" if spec.law.name == "lure-model"
+                                      else "; adaptive-frf, which refines the model after every test, usually needs "
                                       "fewer") + "; expect more tests than on a well-modelled plant", file=sys.stderr)
     if progress:
         _say_rectifying(spec, model)
@@ -718,6 +720,9 @@ def _say_rectifying(spec, model) -> None:
             "in the direction the plant pushes it (mean_gate_db)" if gate is not None else
             "a first step that corrects the target's mean through the model's static gain may overshoot it "
             "(adaptive-frf's mean_gate_db leaves it to the tests; see README)")
+    if spec.law.name == "lure-model":
+        what = ("lure-model's Lur'e model makes such a mean from the motion, and it is used when it predicts the "
+                "identification record 10 dB better than the linear model; otherwise " + what)
     print(f"identify: under the excitation the response's mean is off the linear model's prediction on {where}: "
           f"the plant likely rectifies (an asymmetric damper, jacking) and makes part of its mean from the motion; "
           f"{what}", file=sys.stderr)

@@ -20,8 +20,9 @@ LAWS = {cls.name: cls for cls in (PTFxLMS, InverseFIR, InverseFRF, LineSearchPT,
 
 
 #: the law `dfid run` and campaigns use when none is named: the fewest physical tests on the zoo of
-#: held-out plants (benchmarks/bench_zoo.py); PT-Fx-LMS stays the law of `dfid paper`
-DEFAULT_LAW = "adaptive-frf"
+#: held-out plants (benchmarks/bench_zoo.py); it is adaptive-frf, test for test, wherever its Lur'e model
+#: has no stage (several channels, a good linear model, ...); PT-Fx-LMS stays the law of `dfid paper`
+DEFAULT_LAW = "lure-model"
 
 
 def law_class(method: str) -> type[UpdateLaw]:
