@@ -159,7 +159,8 @@ def _records(records, operating_point):
     out = []
     for i, (u, y) in enumerate(records):
         u, y = np.asarray(u, dtype=np.float64), np.asarray(y, dtype=np.float64)
-        if u.ndim == 2 and u.shape[1] != 1 or y.ndim == 2 and y.shape[1] != 1 or u.reshape(-1).size != y.reshape(-1).size:
+        one_column = all(x.ndim == 1 or (x.ndim == 2 and x.shape[1] == 1) for x in (u, y))
+        if not one_column or u.size != y.size:
             raise DfidConfigError(f"record {i}: a Lur'e model is single-input single-output with one drive and one "
                                   f"response column of equal length, got {u.shape} and {y.shape}", field="records")
         out.append((u.reshape(-1), y.reshape(-1) - operating_point))

@@ -73,7 +73,7 @@ class LureModelIteration(UpdateLaw):
         not describe) 6.6 dB better, and its first test was −5.7 dB against the secant stage's −10.6.
     gain_db : float
         Hand over to the secant stage for good when a model-based test gains less than this on the best
-        dynamic NEE so far [dB] (default 6).
+        dynamic NEE so far (the log's ``nee_dyn_db``) [dB] (default 6).
     solve_db : float
         A model-based step needs the offline iteration to reach this dynamic NEE on the goal [dB]
         (default −20); otherwise the test is the secant stage's.
@@ -237,7 +237,7 @@ class LureModelIteration(UpdateLaw):
         if self.stage == "secant":                                  # for good: nothing more to keep
             self.stages += "S"
             return secant_step
-        db = _nee_dyn_db(error[:, 0], self.target[:, 0])
+        db = float(nee_db(error[:, 0], self.target[:, 0] - self.target[:, 0].mean()))   # the log's nee_dyn_db
         gained, self.best_db = self.best_db - db, min(self.best_db, db)
         u = np.asarray(drive, dtype=np.float64)[:, 0].copy()
         y = (self.target - error)[:, 0]
