@@ -99,6 +99,31 @@ def test_resume_in_python_is_bit_identical_with_seeded_noise(tmp_path):
     assert "resume" not in ref.summary
 
 
+def test_resume_keeps_the_default_laws_model_stage(tmp_path):
+    """The default law's Lur'e model is fitted on the identification record: the run folder's model.npz keeps it,
+    so a resumed run takes the same model-based steps as the run never interrupted."""
+    from dfid_fmi.identify import LinearModel
+    from dfid_fmi.spec import PlantSpec, RunSpec, StopRule, TargetSpec, execute
+
+    spec = RunSpec(plant=PlantSpec(fmu="suspension", outputs=("y",)), target=TargetSpec(preset="paper-like",
+                   duration_s=4.0), stop=StopRule(threshold_db=-300, max_iter=4))
+    ref = execute(spec, tmp_path / "ref", progress=False)
+    assert ref.summary["law"]["law"] == "lure-model" and ref.summary["law"]["stages"].startswith("M")
+    saved = LinearModel.load(tmp_path / "ref" / "model.npz")
+    assert saved.data is not None and all(np.array_equal(a, b) for a, b in zip(saved.data, ref.model.data))
+    part = tmp_path / "part"
+    execute(spec, part, progress=False)
+    state = json.loads((part / "state.json").read_text())
+    assert state["completed_tests"] == 5
+    state.update(completed_tests=2, status="running")                     # as a kill after test 1 would leave it
+    (part / "state.json").write_text(json.dumps(state))
+    (part / "summary.json").unlink()
+    again = execute(spec, part, progress=False, resume=True)
+    assert again.summary["law"]["stages"] == ref.summary["law"]["stages"]
+    np.testing.assert_array_equal(again.result.drive, ref.result.drive)
+    pd.testing.assert_frame_equal(again.result.log.drop(columns="wall_s"), ref.result.log.drop(columns="wall_s"))
+
+
 def test_an_abort_limit_ends_the_run_with_the_test_logged(target, tmp_path, capsys):
     out = tmp_path / "o"
     d = pd.read_csv(target)["y"]

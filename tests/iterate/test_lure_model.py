@@ -90,12 +90,12 @@ def test_without_a_model_stage_it_is_adaptive_frf_and_says_why(linear_rig, model
     assert law.describe()["model_stage"].startswith("none: the model has several channels")
     loaded = LinearModel(taps=model.taps, step_size=model.step_size, inputs=model.inputs, outputs=model.outputs,
                          operating_point=model.operating_point)
-    law = make_law("lure-model", rig=linear_rig, model=loaded)        # no record in memory: none played again
+    law = make_law("lure-model", rig=linear_rig, model=loaded)        # no record kept: none played again
     assert law.id_data == []
     res = _run(linear_rig, target, loaded, law, max_iter=2)
     ref = _run(linear_rig, target, loaded, AdaptiveInverseFRF(), max_iter=2)
     assert np.array_equal(res.log["nee_dyn_db"].to_numpy(), ref.log["nee_dyn_db"].to_numpy())
-    assert law.describe()["model_stage"] == "none: no identification record (a model loaded from a file keeps none)"
+    assert law.describe()["model_stage"].startswith("none: no identification record")
     law = LureModelIteration(id_data=[(np.ones(100), np.ones(100))], max_samples=50)
     law.setup(loaded, np.zeros((100, 1)))
     assert "max_samples = 50" in law.describe()["model_stage"]

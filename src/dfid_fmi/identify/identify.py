@@ -242,7 +242,7 @@ def _rated_model(rig, method, taps, u, y, baseline, info, extras) -> LinearModel
     predicted = model.predict(u, deviation=True)
     model.quality["identification"] = nee_db(y - predicted, y)
     info["unexplained_mean"], info["unexplained_mean_db"] = _unexplained_mean(y, predicted, taps.shape[0])
-    model.data = (u, y + rest)   # the identification record (absolute response), not saved
+    model.data = (u, y + rest)   # the identification record (absolute response), saved with the model
     return model
 
 

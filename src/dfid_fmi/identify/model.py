@@ -108,7 +108,7 @@ class LinearModel:
         self.operating_point = np.asarray(self.operating_point, dtype=np.float64).reshape(taps.shape[1])
         if self.frf is None:
             self.frequencies_hz, self.frf = self.frequency_response()
-        #: (drive, absolute response) of the identification, when this session made the model
+        #: (drive, absolute response) of the identification, when the model was identified (kept by save/load)
         self.data = None
 
     # ------------------------------------------------------------------ basics
@@ -220,7 +220,8 @@ class LinearModel:
     # ------------------------------------------------------------------ persistence
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the model to a ``.npz`` file (arrays exactly; metadata as JSON)."""
+        """Write the model to a ``.npz`` file (arrays exactly, the identification record too when the model has one;
+        metadata as JSON)."""
         path = Path(path)
         arrays = {"taps": self.taps, "operating_point": self.operating_point,
                   "frequencies_hz": self.frequencies_hz, "frf": self.frf}
@@ -228,6 +229,8 @@ class LinearModel:
             arrays["coherence"] = self.coherence
         if self.learning_curve_db is not None:
             arrays["learning_curve_db"] = self.learning_curve_db
+        if self.data is not None:        # the identification record: laws that refit on it need it after a resume
+            arrays["data_drive"], arrays["data_response"] = (np.asarray(a, dtype=np.float64) for a in self.data)
         meta = {"format": "dfid-fmi LinearModel 1", "step_size": self.step_size, "inputs": list(self.inputs),
                 "outputs": list(self.outputs), "method": self.method, "quality": self.quality, "info": self.info}
         from ..files import atomic_write
@@ -250,8 +253,11 @@ class LinearModel:
         if meta.get("format") != "dfid-fmi LinearModel 1":
             raise DfidConfigError(f"{path} is not a dfid-fmi model file (format {meta.get('format')!r})",
                                   field="path")
-        return cls(taps=arrays["taps"], step_size=meta["step_size"], inputs=tuple(meta["inputs"]),
-                   outputs=tuple(meta["outputs"]), method=meta["method"],
-                   operating_point=arrays["operating_point"], frequencies_hz=arrays["frequencies_hz"],
-                   frf=arrays["frf"], coherence=arrays.get("coherence"),
-                   learning_curve_db=arrays.get("learning_curve_db"), quality=meta["quality"], info=meta["info"])
+        model = cls(taps=arrays["taps"], step_size=meta["step_size"], inputs=tuple(meta["inputs"]),
+                    outputs=tuple(meta["outputs"]), method=meta["method"],
+                    operating_point=arrays["operating_point"], frequencies_hz=arrays["frequencies_hz"],
+                    frf=arrays["frf"], coherence=arrays.get("coherence"),
+                    learning_curve_db=arrays.get("learning_curve_db"), quality=meta["quality"], info=meta["info"])
+        if "data_drive" in arrays and "data_response" in arrays:
+            model.data = (arrays["data_drive"], arrays["data_response"])
+        return model

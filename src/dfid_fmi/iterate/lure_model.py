@@ -24,7 +24,8 @@ A model is only worth its predictions, so the law judges it on every record it h
 
 On a linear plant or one the Lur'e form does not describe (hysteresis), the model never beats the
 linear one by the margin and the law *is* adaptive-frf, test for test. So it is wherever there is no
-model stage: several channels (Lur'e models here are SISO), a model without its identification record,
+model stage: several channels (Lur'e models here are SISO), a model without its identification record
+(identified models keep it, also in their ``.npz`` file, so a resumed run has it),
 records longer than ``max_samples``, or a linear model that already predicts fresh data to
 ``linear_ok_db``; ``describe()["model_stage"]`` says which.
 
@@ -93,7 +94,7 @@ class LureModelIteration(UpdateLaw):
     lure : LureModel, optional
         A fitted model (default: fitted on ``id_data`` at set-up).
     id_data : list of (drive, response)
-        The identification record(s) (``make_law`` takes the one the model keeps in memory).
+        The identification record(s) (``make_law`` takes the one the model keeps).
     """
 
     name = "lure-model"
@@ -133,9 +134,9 @@ class LureModelIteration(UpdateLaw):
 
     @classmethod
     def from_options(cls, options, *, rig=None, model=None):
-        """Settings plus the identification record ``model`` keeps in memory (``model.data``, as
-        :func:`~dfid_fmi.spec.identify_model` leaves it). A model without one (loaded from a file) gets no model
-        stage: the record is not played again, which would cost a rig its identification time."""
+        """Settings plus the identification record ``model`` keeps (``model.data``: identified models keep it, in
+        memory and in their ``.npz`` file). A model without one gets no model stage: the record is not played
+        again, which would cost a rig its identification time."""
         settings, objects = cls.split_objects(options)
         cls.check_options(settings)
         data = getattr(model, "data", None) if model is not None else None
@@ -151,7 +152,7 @@ class LureModelIteration(UpdateLaw):
             return (f"the linear model predicts fresh data to {model.quality['fresh']:.1f} dB "
                     f"(linear_ok_db = {self.linear_ok_db:g})")
         if self.lure is None and not self.id_data:
-            return "no identification record (a model loaded from a file keeps none)"
+            return "no identification record (the model keeps none: made by hand, or saved by an older version)"
         if self.lure is None and max(u.size for u, _ in self.id_data) > self.max_samples \
                 or target.shape[0] > self.max_samples:
             return f"records longer than max_samples = {self.max_samples} rows (the free run costs O(rows x taps))"
