@@ -62,7 +62,7 @@ def reference(tmp_path_factory, target_csv):
 
 def _interrupt_and_resume(target_csv, ref, folder, sig, delay):
     proc = subprocess.Popen(DFID + _options(target_csv) + ["--out", str(folder)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONFAULTHANDLER": "1"})
     if sig == signal.SIGINT:
         # Ctrl-C once the run has started (an interrupt during Python's own start-up is not ours to catch)
         deadline = time.time() + 60
@@ -70,7 +70,15 @@ def _interrupt_and_resume(target_csv, ref, folder, sig, delay):
             time.sleep(0.01)
     time.sleep(delay)
     proc.send_signal(sig)
-    out, err = proc.communicate(timeout=120)
+    try:
+        out, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        # seen once in CI (2026-12-22): a run interrupted before its first test printed its message and did not
+        # exit. SIGABRT makes the faulthandler print every thread's stack, so a recurrence says where it hangs.
+        proc.send_signal(signal.SIGABRT)
+        out, err = proc.communicate(timeout=60)
+        pytest.fail(f"the run did not exit within 120 s of {signal.Signals(sig).name} (sent {delay:.2f} s in); "
+                    f"its stderr, with every thread's stack:\n{err[-6000:]}")
     first = (proc.returncode, out + err)
     # a run killed before it wrote run.json has played nothing: resume it with its options
     bare = (folder / "run.json").is_file()
