@@ -77,7 +77,34 @@ def test_errors_name_the_setting():
     with pytest.raises(DfidConfigError, match="n_alt") as exc:
         fit_lure([(u, u)], 10, 0.001, n_alt=0)
     with pytest.raises(DfidConfigError, match="single-input single-output") as exc:
-        fit_lure([(np.ones((100, 2)), u)], 10, 0.001)
+        fit_lure([(np.ones((100, 1)), np.ones((90, 1)))], 10, 0.001)
     assert exc.value.field == "records"
+    with pytest.raises(DfidConfigError, match="100 and 90 rows") as exc:
+        fit_lure([(np.ones((100, 2)), np.ones((90, 2)))], 10, 0.001)
+    assert exc.value.field == "records"
+    with pytest.raises(DfidConfigError, match="one-path") as exc:
+        fit_lure([(np.ones((100, 2)), np.ones((100, 2)))], 10, 0.001, structure="two-path")
+    assert exc.value.field == "structure"
     with pytest.raises(DfidConfigError, match="non-zero drive"):
         fit_lure([(np.zeros(100), u)], 10, 0.001)
+
+
+
+def test_several_channels_predict_a_coupled_plant_with_stiffening_corners_far_better_than_the_linear_model():
+    """The zoo's beam on two actuators (cubic corner springs, coupled): the forces enter where the drives do."""
+    from dfid_fmi.identify.narx import identification_data
+    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    rig = zoo_rig("coupled-2x2")
+    zt = zoo_targets("coupled-2x2", duration_s=10.0)
+    model = identify_model(IdentificationSpec(), rig, zt["paper-like"], progress=False)
+    u, y = identification_data(rig, model)
+    lure = fit_lure([(u, y)], model.n_taps, rig.step_size, model.operating_point, g0=model.taps)
+    u2, y2 = zt.drives["paper-like"], zt["paper-like"]              # out of sample: the target's own drive
+    own = _nee_dyn(lure.simulate(u2), y2)
+    linear = _nee_dyn(model.predict(u2), y2)
+    # measured: -39.0 dB against the linear model's -7.2 dB; its own record -44.7 dB (8 alternations, 3290 taps)
+    assert own < linear - 20 and own < -30, (own, linear)
+    assert lure.simulate(u2).shape == u2.shape and lure.structure == "one-path"
+    assert lure.info["fit_db"] < -35, lure.info

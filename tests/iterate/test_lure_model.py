@@ -53,6 +53,19 @@ def test_it_hands_over_to_the_secant_stage_and_stays_there(asym):
     assert res.log["nee_dyn_db"].min() < res.log["nee_dyn_db"][1]
 
 
+def test_a_coupled_plant_with_stiffening_corners_takes_fewer_tests_than_adaptive_frf():
+    """Several channels: the forces of the corner springs enter where the actuators push (one-path)."""
+    rig, target, model = _cell("coupled-2x2")
+    law = make_law("lure-model", rig=rig, model=model)
+    with_model = _run(rig, target, model, law, max_iter=4)
+    secant = _run(rig, target, model, make_law("adaptive-frf", rig=rig, model=model), max_iter=4)
+    assert law.describe()["model_stage"] == "used" and law.stages.startswith("M"), law.describe()
+    assert law.checks[0][0] < law.checks[0][1] - 10                 # the margin it is judged by
+    n, n_secant = with_model.iterations_to_threshold, secant.iterations_to_threshold
+    # measured on this 10 s target: -38.9, -69.3 dB (2 tests) against adaptive-frf's -5.8 ... -27.0 (4 tests, > 4)
+    assert n is not None and (n_secant is None or n < n_secant), (n, n_secant)
+
+
 def test_where_the_linear_model_is_good_it_is_adaptive_frf_test_for_test():
     rig, target, model = _cell("lightly-damped", duration_s=5.0)
     assert model.quality["fresh"] <= -30.0
@@ -81,13 +94,16 @@ def test_bad_options_name_the_option(option, value):
 
 
 def test_without_a_model_stage_it_is_adaptive_frf_and_says_why(linear_rig, model, target):
-    """Several channels, no identification record, a record longer than max_samples: the secant stage alone."""
-    taps = np.zeros((8, 2, 2))
+    """A dense Lur'e FIR solve too large, no identification record, a record longer than max_samples: the secant
+    stage alone."""
+    from dfid_fmi.iterate.lure_model import MAX_MIMO_UNKNOWNS
+
+    taps = np.zeros((MAX_MIMO_UNKNOWNS // 2 + 1, 2, 2))
     taps[1] = np.eye(2)
     mimo = LinearModel(taps=taps, step_size=0.001, inputs=("a", "b"), outputs=("x", "y"), operating_point=np.zeros(2))
-    law = LureModelIteration(id_data=[(np.ones(100), np.ones(100))])
+    law = LureModelIteration(id_data=[(np.ones((100, 2)), np.ones((100, 2)))])
     law.setup(mimo, np.zeros((100, 2)))
-    assert law.describe()["model_stage"].startswith("none: the model has several channels")
+    assert law.describe()["model_stage"].startswith("none: the Lur'e model's FIR solve with 2 inputs")
     loaded = LinearModel(taps=model.taps, step_size=model.step_size, inputs=model.inputs, outputs=model.outputs,
                          operating_point=model.operating_point)
     law = make_law("lure-model", rig=linear_rig, model=loaded)        # no record kept: none played again

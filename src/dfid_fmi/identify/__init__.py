@@ -10,7 +10,7 @@ from .fir import lms_fir, ls_fir, ls_fir_records, nlms_epoch
 from .frf import CoherenceWarning, estimate_frf, estimate_frf_mimo, frf_to_fir, low_coherence_bands
 from .identify import METHODS, ExcitationError, identify, model_quality
 from .linearize import linearize_suspension, numeric_linearization, suspension_state_space
-from .lure import LureModel, fit_lure
+from .lure import LureModel, MimoLureModel, fit_lure
 from .model import LinearModel, fir_filter
 
 __all__ = [
@@ -19,5 +19,5 @@ __all__ = [
     "estimate_frf", "estimate_frf_mimo", "frf_to_fir", "low_coherence_bands", "CoherenceWarning",
     "identify", "model_quality", "ExcitationError", "METHODS",
     "linearize_suspension", "numeric_linearization", "suspension_state_space",
-    "LinearModel", "fir_filter", "LureModel", "fit_lure",
+    "LinearModel", "fir_filter", "LureModel", "MimoLureModel", "fit_lure",
 ]

@@ -21,7 +21,7 @@ LAWS = {cls.name: cls for cls in (PTFxLMS, InverseFIR, InverseFRF, LineSearchPT,
 
 #: the law `dfid run` and campaigns use when none is named: the fewest physical tests on the zoo of
 #: held-out plants (benchmarks/bench_zoo.py); it is adaptive-frf, test for test, wherever its Lur'e model
-#: has no stage (several channels, a good linear model, ...); PT-Fx-LMS stays the law of `dfid paper`
+#: has no stage (a good linear model, no identification record, ...); PT-Fx-LMS stays the law of `dfid paper`
 DEFAULT_LAW = "lure-model"
 
 

@@ -24,15 +24,17 @@ A model is only worth its predictions, so the law judges it on every record it h
 
 On a linear plant or one the Lur'e form does not describe (hysteresis), the model never beats the
 linear one by the margin and the law *is* adaptive-frf, test for test. So it is wherever there is no
-model stage: several channels (Lur'e models here are SISO), a model without its identification record
-(identified models keep it, also in their ``.npz`` file, so a resumed run has it),
-records longer than ``max_samples``, or a linear model that already predicts fresh data to
-``linear_ok_db``; ``describe()["model_stage"]`` says which.
+model stage: a model without its identification record (identified models keep it, also in their
+``.npz`` file, so a resumed run has it), records longer than ``max_samples``, a linear model that
+already predicts fresh data to ``linear_ok_db``, or, with several channels, a FIR bank of more than
+:data:`MAX_MIMO_UNKNOWNS` (inputs x taps: the Lur'e fit's dense least squares); ``describe()["model_stage"]``
+says which. With several channels the model is a :class:`~dfid_fmi.identify.lure.MimoLureModel` (one-path).
 
 Measured on the zoo (``benchmarks/bench_zoo.py``, tests to −40 dB against adaptive-frf's):
-asym-damper 2/1 (6/4), bump-stop paper-like 2 (4), friction broadband 6 (11), the pad quarter car
-paper-like 4 (6); friction paper-like 12 (11); every other SISO cell the same. Each model-stage test
-costs seconds of computing on a 20 s record (the free run is O(K·Q): K rows, Q taps).
+asym-damper 2/1 (6/4), bump-stop paper-like 2 (4), coupled-2x2 1/2 (2/7), friction broadband 6 (11),
+the pad quarter car paper-like 4 (6); friction paper-like 12 (11); every other cell the same. Each
+model-stage test costs seconds of computing on a 20 s record with one channel (the free run is O(K·Q):
+K rows, Q taps), about 25 s on the 2x2 beam (the FIR bank's dense fit: 8 alternations of 2.3 s).
 """
 
 from __future__ import annotations
@@ -45,6 +47,15 @@ from .adaptive_frf import AdaptiveInverseFRF
 from .base import UpdateLaw, check_step
 
 __all__ = ["LureModelIteration"]
+
+#: no model stage with several channels when the Lur'e fit's FIR bank has more unknowns (inputs x taps) than this:
+#: its least-squares solve is dense (8000 unknowns: a 510 MB matrix; measured 2.3 s per alternation for 2 x 2911)
+MAX_MIMO_UNKNOWNS = 8000
+
+
+def _columns(x) -> np.ndarray:
+    x = np.asarray(x, dtype=np.float64)
+    return x.reshape(x.shape[0], -1)
 
 
 def _nee_dyn_db(error, reference) -> float:
@@ -64,8 +75,9 @@ class LureModelIteration(UpdateLaw):
         Offline iterations on the model per test (adaptive-frf on the model; default 20).
     structure : {"auto", "one-path", "two-path"}
         The Lur'e structure (:func:`~dfid_fmi.identify.lure.fit_lure`).
-    n_alt : int
-        Alternations of the Lur'e fit.
+    n_alt : int, optional
+        Alternations of the Lur'e fit (default: :func:`~dfid_fmi.identify.lure.fit_lure`'s, 12 for one channel,
+        8 for several).
     margin_db : float
         The model is used only while its free run predicts every record at least this much better than
         the linear model [dB] (default 10). Measured on the zoo: where the model paid (asym-damper, bump-stop
@@ -101,7 +113,7 @@ class LureModelIteration(UpdateLaw):
     objects = ("lure", "id_data")
     scale_recovers = True
 
-    def __init__(self, step: float = 1.0, inner_iter: int = 20, structure: str = "auto", n_alt: int = 12,
+    def __init__(self, step: float = 1.0, inner_iter: int = 20, structure: str = "auto", n_alt: int | None = None,
                  margin_db: float = 10.0, gain_db: float = 6.0, solve_db: float = -20.0, linear_ok_db: float = -30.0,
                  predict_check: bool = True, refit: bool = True, max_samples: int = 200_000,
                  lure=None, id_data=None):
@@ -113,13 +125,14 @@ class LureModelIteration(UpdateLaw):
         if structure not in ("auto", "one-path", "two-path"):
             raise DfidConfigError(f"lure-model: structure must be 'auto', 'one-path' or 'two-path', got {structure!r}",
                                   field="structure")
-        if isinstance(n_alt, bool) or not isinstance(n_alt, (int, np.integer)) or n_alt < 1:
+        if n_alt is not None and (isinstance(n_alt, bool) or not isinstance(n_alt, (int, np.integer)) or n_alt < 1):
             raise DfidConfigError(f"lure-model: n_alt must be an integer >= 1, got {n_alt!r}", field="n_alt")
         for name, value in (("margin_db", margin_db), ("gain_db", gain_db), ("solve_db", solve_db),
                             ("linear_ok_db", linear_ok_db)):
             if not np.isfinite(value):
                 raise DfidConfigError(f"lure-model: {name} must be a finite number [dB], got {value!r}", field=name)
-        self.inner_iter, self.structure, self.n_alt = int(inner_iter), structure, int(n_alt)
+        self.inner_iter, self.structure, self.n_alt = int(inner_iter), structure, \
+            None if n_alt is None else int(n_alt)
         self.margin_db, self.gain_db, self.solve_db = float(margin_db), float(gain_db), float(solve_db)
         self.linear_ok_db = float(linear_ok_db)
         self.predict_check = bool(predict_check)
@@ -129,8 +142,7 @@ class LureModelIteration(UpdateLaw):
         self.max_samples = int(max_samples)
         self.refit = bool(refit)
         self.lure = lure
-        self.id_data = [(np.asarray(u, dtype=np.float64).reshape(-1), np.asarray(y, dtype=np.float64).reshape(-1))
-                        for u, y in (id_data or [])]
+        self.id_data = [(_columns(u), _columns(y)) for u, y in (id_data or [])]
 
     @classmethod
     def from_options(cls, options, *, rig=None, model=None):
@@ -146,8 +158,10 @@ class LureModelIteration(UpdateLaw):
 
     def _no_model_stage(self, model, target):
         """Why there is no model stage (a sentence), or None."""
-        if model.taps.shape[1:] != (1, 1):
-            return f"the model has several channels ({list(model.inputs)} -> {list(model.outputs)}): Lur'e models are SISO"
+        unknowns = model.n_taps * model.taps.shape[2]
+        if model.taps.shape[1:] != (1, 1) and self.lure is None and unknowns > MAX_MIMO_UNKNOWNS:
+            return (f"the Lur'e model's FIR solve with {model.taps.shape[2]} inputs x {model.n_taps} taps = {unknowns} "
+                    f"unknowns is dense (more than {MAX_MIMO_UNKNOWNS})")
         if self.linear_good:
             return (f"the linear model predicts fresh data to {model.quality['fresh']:.1f} dB "
                     f"(linear_ok_db = {self.linear_ok_db:g})")
@@ -162,14 +176,15 @@ class LureModelIteration(UpdateLaw):
         from ..identify.lure import fit_lure
 
         self.target = target
-        self.y0 = float(np.asarray(model.operating_point, dtype=np.float64).reshape(-1)[0]) \
-            if model.operating_point is not None else 0.0
+        self.siso = model.taps.shape[1:] == (1, 1)
+        y0 = np.zeros(model.taps.shape[1]) if model.operating_point is None else \
+            np.asarray(model.operating_point, dtype=np.float64).reshape(-1)
+        self.y0 = float(y0[0]) if self.siso else y0
         fresh = (model.quality or {}).get("fresh")
         self.linear_good = fresh is not None and bool(np.isfinite(fresh)) and fresh <= self.linear_ok_db
         self.no_model_reason = self._no_model_stage(model, target)
         if self.lure is None and self.no_model_reason is None:
-            self.lure = fit_lure(self.id_data, model.n_taps, model.step_size, self.y0, g0=model.taps[:, 0, 0],
-                                 structure=self.structure, n_alt=self.n_alt)
+            self.lure = self._fit(self.id_data)
         self.secant = AdaptiveInverseFRF(step=self.step)
         self.secant.setup(model, target, self.mask)
         self.tests: list = []            # (drive, response) of every test seen, the zero-drive test included
@@ -188,6 +203,16 @@ class LureModelIteration(UpdateLaw):
         if not self.model_ok:            # a model that fails at set-up is not used at all
             self.stage = "secant"
 
+    def _fit(self, records):
+        from ..identify.lure import fit_lure
+
+        model = self.model
+        if self.siso:
+            records = [(u[:, 0], y[:, 0]) for u, y in records]
+        return fit_lure(records, model.n_taps, model.step_size, self.y0,
+                        g0=model.taps[:, 0, 0] if self.siso else model.taps,
+                        structure=self.structure if self.siso else "one-path", n_alt=self.n_alt)
+
     def _judge(self) -> bool:
         """Does the Lur'e model predict every record at least ``margin_db`` better than the linear model?"""
         recs = self.id_data + [(u, y) for u, y in self.tests if np.any(u)]
@@ -195,11 +220,11 @@ class LureModelIteration(UpdateLaw):
             return False
         pairs = []
         for u, y in recs:
-            sim = self.lure.simulate(u)[:, 0]
+            sim = self.lure.simulate(u)
             if not np.all(np.isfinite(sim)):
                 self.checks.append((None, None))            # the free run diverged
                 return False
-            lin = self.model.predict(u[:, None])[:, 0]
+            lin = self.model.predict(u)
             pairs.append((_nee_dyn_db(sim - y, y), _nee_dyn_db(lin - y, y)))
         own, linear = float(np.mean([a for a, _ in pairs])), float(np.mean([b for _, b in pairs]))
         self.checks.append((round(own, 1), round(linear, 1)))
@@ -213,13 +238,14 @@ class LureModelIteration(UpdateLaw):
         self.secant.reset_memory()
 
     def _solve(self, goal, u0):
-        """Offline adaptive-frf iteration on the Lur'e model towards ``goal`` (K,), from ``u0``: (best drive, NEE)."""
+        """Offline adaptive-frf iteration on the Lur'e model towards ``goal`` (K, P), from ``u0`` (K, M):
+        (best drive, NEE)."""
         law = AdaptiveInverseFRF()
-        law.setup(self.model, goal[:, None], self.mask)
+        law.setup(self.model, goal, self.mask)
         u = u0.copy()
         best_db, best_u = np.inf, u0.copy()
         for _ in range(self.inner_iter):
-            sim = self.lure.simulate(u)[:, 0]
+            sim = self.lure.simulate(u)
             if not np.all(np.isfinite(sim)):
                 break
             e = goal - sim
@@ -228,45 +254,41 @@ class LureModelIteration(UpdateLaw):
                 best_db, best_u = db, u.copy()
             if db < -70.0:
                 break
-            u = u + law.correction(u[:, None], e[:, None])[:, 0]
+            u = u + law.correction(u, e)
         return best_u, best_db
 
     def correction(self, drive, error):
-        from ..identify.lure import fit_lure
-
         secant_step = self.secant.correction(drive, error)          # it learns from every test
         if self.stage == "secant":                                  # for good: nothing more to keep
             self.stages += "S"
             return secant_step
-        db = float(nee_db(error[:, 0], self.target[:, 0] - self.target[:, 0].mean()))   # the log's nee_dyn_db
+        db = float(nee_db(error, self.target - self.target.mean(axis=0)))   # the log's nee_dyn_db (one channel)
         gained, self.best_db = self.best_db - db, min(self.best_db, db)
-        u = np.asarray(drive, dtype=np.float64)[:, 0].copy()
-        y = (self.target - error)[:, 0]
+        u = np.array(drive, dtype=np.float64)
+        y = self.target - error
         self.tests.append((u, y.copy()))
         if self.stage == "model" and self.last_was_model:
             # the model's own test, predicted before it was played: out of sample, on the target's trajectory
-            sim = self.lure.simulate(u)[:, 0]
-            lin = self.model.predict(u[:, None])[:, 0]
+            sim = self.lure.simulate(u)
+            lin = self.model.predict(u)
             self.predicted_db.append((round(_nee_dyn_db(sim - y, y), 1) if np.all(np.isfinite(sim)) else None,
                                       round(_nee_dyn_db(lin - y, y), 1)))
             own, linear = self.predicted_db[-1]
             if gained < self.gain_db or own is None or (self.predict_check and own >= linear):
                 self.stage = "secant"
         if self.stage == "model" and self.refit and len(self.tests) > 1 and np.any(u):
-            self.lure = fit_lure(self.id_data + [(a, b) for a, b in self.tests if np.any(a)], self.model.n_taps,
-                                 self.model.step_size, self.y0, g0=self.model.taps[:, 0, 0], structure=self.structure,
-                                 n_alt=self.n_alt)
+            self.lure = self._fit(self.id_data + [(a, b) for a, b in self.tests if np.any(a)])
             self.model_ok = self._judge()
         self.last_was_model = False
         if self.stage == "model" and self.model_ok:
-            sim = self.lure.simulate(u)[:, 0]
-            goal = self.target[:, 0] - (y - sim)                       # the model's error on this test added
+            sim = self.lure.simulate(u)
+            goal = self.target - (y - sim)                       # the model's error on this test added
             new_u, inner_db = self._solve(goal, u)
             self.inner_db.append(round(inner_db, 1))
             if inner_db <= self.solve_db:
                 self.last_was_model = True
                 self.stages += "M"
-                return self.step * (new_u - u)[:, None]
+                return self.step * (new_u - u)
         self.stages += "S"
         return secant_step
 
