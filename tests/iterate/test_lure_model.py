@@ -66,6 +66,31 @@ def test_a_coupled_plant_with_stiffening_corners_takes_fewer_tests_than_adaptive
     assert n is not None and (n_secant is None or n < n_secant), (n, n_secant)
 
 
+def test_a_refit_that_diverges_keeps_the_model_that_predicted_the_test(asym):
+    """Measured on the zoo's pad quarter car (paper-like, 20 s): every refit after the first test diverged in
+    free run on a record; keeping the model that had predicted that test took 3 tests instead of 4."""
+    from dfid_fmi.identify.lure import BASIS, LureModel
+
+    rig, target, model = asym
+    law = make_law("lure-model", rig=rig, model=model)
+    runaway = np.zeros(2 * len(BASIS))
+    runaway[BASIS.index(("x^3", 0.0))] = -1e6                       # a softening spring that runs away
+    fit = law._fit
+
+    def refit(records):                                              # the set-up fit as it is, every refit runs away
+        if law.lure is None:
+            return fit(records)
+        m = law.lure
+        return LureModel(m.g_u, m.g_f, runaway, m.y_scale, m.v_scale, m.step_size, m.operating_point, m.structure)
+
+    law._fit = refit
+    res = run_dfid(rig, target, law, model=model, max_iter=2, threshold_db=-300.0, threshold_on="nee_dyn",
+                   progress=False)
+    assert law.kept_previous == 1 and law.stages == "MM", (law.kept_previous, law.stages)
+    assert law.checks[1] == (None, None) and law.checks[2][0] < law.checks[2][1] - 10
+    assert res.log["nee_dyn_db"][2] < res.log["nee_dyn_db"][1]
+
+
 def test_where_the_linear_model_is_good_it_is_adaptive_frf_test_for_test():
     rig, target, model = _cell("lightly-damped", duration_s=5.0)
     assert model.quality["fresh"] <= -30.0

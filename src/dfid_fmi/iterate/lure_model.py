@@ -20,7 +20,10 @@ A model is only worth its predictions, so the law judges it on every record it h
   model stage's tests too). The law hands over for good when a model-based test gains less than
   ``gain_db`` on the best NEE so far (the model has stopped paying), when the model predicted that
   test (out of sample: it was fitted before the test was played) no better than the linear model
-  did, or after a rollback.
+  did, or after a rollback. A refit that fails the check (its free run diverges on a record, or falls
+  short of the margin) is not the end of the stage: the model that predicted the test is judged on
+  every record again, the new test included, and kept if it passes (``describe()["kept_previous"]``
+  counts those).
 
 On a linear plant or one the Lur'e form does not describe (hysteresis), the model never beats the
 linear one by the margin and the law *is* adaptive-frf, test for test. So it is wherever there is no
@@ -32,7 +35,7 @@ says which. With several channels the model is a :class:`~dfid_fmi.identify.lure
 
 Measured on the zoo (``benchmarks/bench_zoo.py``, tests to −40 dB against adaptive-frf's):
 asym-damper 2/1 (6/4), bump-stop paper-like 2 (4), coupled-2x2 1/2 (2/7), friction broadband 6 (11),
-the pad quarter car paper-like 4 (6); friction paper-like 12 (11); every other cell the same. Each
+the pad quarter car paper-like 3 (6; 4 before a refit that diverged kept the previous model); friction paper-like 12 (11); every other cell the same. Each
 model-stage test costs seconds of computing on a 20 s record with one channel (the free run is O(K·Q):
 K rows, Q taps), about 25 s on the 2x2 beam (the FIR bank's dense fit: 8 alternations of 2.3 s).
 """
@@ -194,6 +197,7 @@ class LureModelIteration(UpdateLaw):
         self.stages = ""                 # one letter per correction: M (model step), S (secant step)
         self.checks: list = []           # per correction: (model's free-run NEE, linear model's NEE) [dB], mean
         self.inner_db: list = []         # per model step: the offline iteration's NEE on the goal [dB]
+        self.kept_previous = 0           # refits that failed their check, the previous model kept instead
         self.predicted_db: list = []     # per model-stage test: (Lur'e, linear) NEE of its prediction [dB]
         self.model_ok = self.no_model_reason is None and self._judge()
         if self.no_model_reason is None and not self.model_ok:
@@ -277,8 +281,14 @@ class LureModelIteration(UpdateLaw):
             if gained < self.gain_db or own is None or (self.predict_check and own >= linear):
                 self.stage = "secant"
         if self.stage == "model" and self.refit and len(self.tests) > 1 and np.any(u):
-            self.lure = self._fit(self.id_data + [(a, b) for a, b in self.tests if np.any(a)])
+            previous, self.lure = self.lure, self._fit(self.id_data + [(a, b) for a, b in self.tests if np.any(a)])
             self.model_ok = self._judge()
+            if not self.model_ok and previous is not None:
+                # a refit whose free run diverges (or falls short of the margin) on a record: the model that
+                # predicted this test is judged on every record again, the new test included
+                self.lure = previous
+                self.model_ok = self._judge()
+                self.kept_previous += 1
         self.last_was_model = False
         if self.stage == "model" and self.model_ok:
             sim = self.lure.simulate(u)
@@ -305,4 +315,5 @@ class LureModelIteration(UpdateLaw):
                 else float(lure.info["fit_db"]),
                 "checks_db": [list(c) for c in getattr(self, "checks", [])],
                 "inner_db": list(getattr(self, "inner_db", [])),
+                "kept_previous": int(getattr(self, "kept_previous", 0)),
                 "predicted_db": [list(c) for c in getattr(self, "predicted_db", [])]}
