@@ -5,7 +5,7 @@ import pytest
 
 from dfid_fmi.errors import DfidConfigError
 from dfid_fmi.identify import LureModel, band_limited_noise, fit_lure
-from dfid_fmi.identify.lure import BASIS
+from dfid_fmi.identify.lure import BASIS, HYSTERESIS_WIDTHS
 from dfid_fmi.metrics import nee_db
 
 
@@ -44,9 +44,10 @@ def test_auto_keeps_the_structure_that_runs_its_records_best(asym):
     rig, model, (u, y), _ = asym
     lure = fit_lure([(u, y)], model.n_taps, rig.step_size, float(model.operating_point[0]), g0=model.taps[:, 0, 0])
     scores = lure.info["structures_db"]
-    assert set(scores) == {"one-path", "two-path"}
-    assert lure.structure == min(scores, key=scores.get)
-    assert lure.info["fit_db"] == scores[lure.structure]
+    assert set(scores) == {"one-path", "two-path", "one-path + hysteresis", "two-path + hysteresis"}
+    best = min(scores, key=scores.get)
+    assert best == lure.structure + (" + hysteresis" if lure.widths else "")
+    assert lure.info["fit_db"] == scores[best]
     if lure.structure == "one-path":
         assert lure.g_f is lure.g_u
 
@@ -60,7 +61,7 @@ def _damped_fir(n, h, f_hz=3.0, zeta=0.1):
 def test_a_divergent_free_run_is_nan_from_where_it_leaves_the_data():
     h = 0.001
     g = _damped_fir(400, h)
-    theta = np.zeros(2 * len(BASIS))
+    theta = np.zeros(2 * len(BASIS) + len(HYSTERESIS_WIDTHS))
     theta[BASIS.index(("x^3", 0.0))] = -1e6                      # a softening spring that runs away
     model = LureModel(g, g, theta, y_scale=1e-3, v_scale=1.0, step_size=h)
     y = model.simulate(np.ones(2000) * 10.0)[:, 0]
@@ -108,3 +109,32 @@ def test_several_channels_predict_a_coupled_plant_with_stiffening_corners_far_be
     assert own < linear - 20 and own < -30, (own, linear)
     assert lure.simulate(u2).shape == u2.shape and lure.structure == "one-path"
     assert lure.info["fit_db"] < -35, lure.info
+
+
+def test_hysteresis_operators_predict_an_elastomer_mount_where_static_functions_do_not():
+    """The zoo's Bouc-Wen mount, identified as `dfid run` does, judged on a fresh excitation."""
+    from dfid_fmi.identify.narx import identification_data
+    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    rig = zoo_rig("bouc-wen")
+    model = identify_model(IdentificationSpec(), rig, zoo_targets("bouc-wen", duration_s=10.0)["broadband"],
+                           progress=False)
+    info = model.info
+    fresh = band_limited_noise(info["duration_s"], rig.step_size, tuple(info["band_hz"]), 1.0, seed=info["seed"] + 1,
+                               n_channels=1, tail_s=1.0) * np.asarray(info["rms"])
+    y2 = rig.play(fresh)[:, 0]
+    u, y = identification_data(rig, model)
+    args = ([(u, y)], model.n_taps, rig.step_size, float(model.operating_point[0]))
+    with_ops = fit_lure(*args, g0=model.taps[:, 0, 0], hysteresis=True)
+    static = fit_lure(*args, g0=model.taps[:, 0, 0], hysteresis=False)
+    auto = fit_lure(*args, g0=model.taps[:, 0, 0])
+    own, own_static = _nee_dyn(with_ops.simulate(fresh)[:, 0], y2), _nee_dyn(static.simulate(fresh)[:, 0], y2)
+    linear = _nee_dyn(model.predict(fresh)[:, 0], y2)
+    # measured: -30.0 dB with the operators, -18.7 without, -13.6 for the linear model
+    assert own < own_static - 6 and own < linear - 10, (own, own_static, linear)
+    assert with_ops.widths == HYSTERESIS_WIDTHS and static.widths == ()
+    assert auto.widths == HYSTERESIS_WIDTHS and len(auto.info["structures_db"]) == 4
+    with pytest.raises(DfidConfigError, match="hysteresis must be") as exc:
+        fit_lure(*args, hysteresis="yes")
+    assert exc.value.field == "hysteresis"

@@ -66,22 +66,36 @@ def test_a_coupled_plant_with_stiffening_corners_takes_fewer_tests_than_adaptive
     assert n is not None and (n_secant is None or n < n_secant), (n, n_secant)
 
 
+def test_hysteresis_takes_fewer_tests_than_adaptive_frf():
+    """The zoo's Bouc-Wen mount: the model with its hysteresis operators earns the model stage."""
+    rig, target, model = _cell("bouc-wen", "broadband")
+    law = make_law("lure-model", rig=rig, model=model)
+    with_model = _run(rig, target, model, law, max_iter=5)
+    secant = _run(rig, target, model, make_law("adaptive-frf", rig=rig, model=model), max_iter=5)
+    # measured on this 10 s target: -16.6 -30.4 -47.8 dB (3 tests) against adaptive-frf's 5
+    assert law.describe()["model_stage"] == "used" and law.stages.startswith("MM") and law.lure.widths
+    n, n_secant = with_model.iterations_to_threshold, secant.iterations_to_threshold
+    assert n is not None and n <= 3 and (n_secant is None or n < n_secant), (n, n_secant)
+
+
 def test_a_refit_that_diverges_keeps_the_model_that_predicted_the_test(asym):
-    """Measured on the zoo's pad quarter car (paper-like, 20 s): every refit after the first test diverged in
-    free run on a record; keeping the model that had predicted that test took 3 tests instead of 4."""
+    """Measured on the zoo's pad quarter car (paper-like, 20 s, before the hysteresis operators): every refit after
+    the first test diverged in free run on a record; keeping the model that had predicted that test took 3 tests
+    instead of 4."""
     from dfid_fmi.identify.lure import BASIS, LureModel
 
     rig, target, model = asym
     law = make_law("lure-model", rig=rig, model=model)
-    runaway = np.zeros(2 * len(BASIS))
-    runaway[BASIS.index(("x^3", 0.0))] = -1e6                       # a softening spring that runs away
     fit = law._fit
 
     def refit(records):                                              # the set-up fit as it is, every refit runs away
         if law.lure is None:
             return fit(records)
         m = law.lure
-        return LureModel(m.g_u, m.g_f, runaway, m.y_scale, m.v_scale, m.step_size, m.operating_point, m.structure)
+        runaway = np.zeros(m.theta.size)
+        runaway[BASIS.index(("x^3", 0.0))] = -1e6                   # a softening spring that runs away
+        return LureModel(m.g_u, m.g_f, runaway, m.y_scale, m.v_scale, m.step_size, m.operating_point, m.structure,
+                         widths=m.widths)
 
     law._fit = refit
     res = run_dfid(rig, target, law, model=model, max_iter=2, threshold_db=-300.0, threshold_on="nee_dyn",
@@ -108,9 +122,11 @@ def test_a_model_that_does_not_beat_the_linear_one_by_the_margin_is_not_used(asy
     b = _run(rig, target, model, AdaptiveInverseFRF(), max_iter=3).log["nee_dyn_db"].to_numpy()
     assert np.array_equal(a, b) and set(law.stages) == {"S"}
     assert law.checks and law.checks[0][0] < law.checks[0][1]    # better than linear, but not by 200 dB
+    assert len(law.checks) == 1 + law.retry_tests                  # set-up, then refits with the first tests
+    assert law.describe()["model_stage"].startswith("none: the Lur'e model does not predict its records 200 dB")
 
 
-@pytest.mark.parametrize("option, value", [("inner_iter", 0), ("structure", "three-path"), ("n_alt", 0),
+@pytest.mark.parametrize("option, value", [("inner_iter", 0), ("structure", "three-path"), ("n_alt", 0), ("retry_tests", -1),
                                            ("margin_db", float("nan")), ("step", 0.0), ("max_samples", 0)])
 def test_bad_options_name_the_option(option, value):
     with pytest.raises(DfidConfigError) as exc:

@@ -46,7 +46,7 @@ from scipy import signal
 from ..errors import DfidConfigError
 from .fir import _ls_fir_mimo, ls_fir_records
 
-__all__ = ["LureModel", "MimoLureModel", "fit_lure", "BASIS"]
+__all__ = ["LureModel", "MimoLureModel", "fit_lure", "BASIS", "HYSTERESIS_WIDTHS"]
 
 #: the basis functions of the nonlinear force, each applied to the output deviation and to its rate (both
 #: normalized by their RMS): (kind, parameter)
@@ -55,6 +55,8 @@ BASIS = (("x|x|", 0.0), ("x^3", 0.0), ("hinge+", 0.5), ("hinge-", 0.5), ("hinge+
 #: with several channels the basis adds x itself: the FIR bank starts as the equivalent linearization G_eq of the
 #: records, and y = G_eq (u - F) holds exactly with F = (the forces) - (their linear part), which needs x
 MIMO_BASIS = BASIS + (("x", 0.0),)
+#: widths (in RMS of the output deviation) of the hysteresis operators of the single-channel basis
+HYSTERESIS_WIDTHS = (0.03, 0.1, 0.3, 1.0, 3.0)
 _KIND = {"x|x|": 0, "x^3": 1, "hinge+": 2, "hinge-": 3, "tanh": 4, "|x|": 5, "x": 6}
 _STRUCTURES = ("one-path", "two-path", "auto")
 
@@ -93,18 +95,25 @@ def _phi_one(kind, c, x):
 
 
 @numba.njit(cache=True)
-def _free_run(lin, gf, theta, kinds, params, signals, y_scale, v_scale, h, limit):
-    """y[t] = lin[t] - Σ_j gf[j] F[t-j], F[t] = Σ_m θ_m φ_m(y[t-1], ẏ[t-1]); NaN from where |y| > limit."""
+def _free_run(lin, gf, theta, kinds, params, signals, y_scale, v_scale, h, limit, widths):
+    """y[t] = lin[t] - Σ_j gf[j] F[t-j], F[t] = Σ_m θ_m φ_m(y[t-1], ẏ[t-1]) + Σ_k θ_k z_k[t]/c_k (the
+    hysteresis operators, :func:`_hysteresis_step`); NaN from where |y| > limit."""
     n, q = lin.shape[0], gf.shape[0]
+    n_static = kinds.shape[0]
     y = np.zeros(n)
     force = np.zeros(n)
+    z = np.zeros(widths.shape[0])
     for t in range(n):
         p = y[t - 1] if t >= 1 else 0.0
         v = (y[t - 1] - y[t - 2]) / h if t >= 2 else 0.0
         acc = 0.0
-        for m in range(theta.shape[0]):
+        for m in range(n_static):
             x = p / y_scale if signals[m] == 0 else v / v_scale
             acc += theta[m] * _phi_one(kinds[m], params[m], x)
+        for k in range(widths.shape[0]):
+            if t >= 2:
+                z[k] = _hysteresis_step(z[k], (y[t - 1] - y[t - 2]) / y_scale, widths[k])
+            acc += theta[n_static + k] * z[k] / widths[k]
         force[t] = acc
         out = lin[t]
         for j in range(min(q, t + 1)):
@@ -117,6 +126,26 @@ def _free_run(lin, gf, theta, kinds, params, signals, y_scale, v_scale, h, limit
     return y
 
 
+@numba.njit(cache=True)
+def _hysteresis_step(z, dx, c):
+    """One step of a Bouc-Wen operator with n = 1, A = 1, β = γ = 1/(2c): dz = dx (1 - (β sgn(dx z) + γ)|z|).
+    It follows x with slope 1 after a reversal and saturates at ±c (held within ±c)."""
+    b = 0.5 / c
+    sign = 1.0 if dx * z > 0 else -1.0
+    z = z + dx * (1.0 - (b * sign + b) * abs(z))
+    return min(max(z, -c), c)
+
+
+@numba.njit(cache=True)
+def _hysteresis_column(x, c, out):
+    """z[t]/c of the operator of width c driven by x[t-1] - x[t-2] (x normalized by its RMS)."""
+    z = 0.0
+    for t in range(x.shape[0]):
+        if t >= 2:
+            z = _hysteresis_step(z, x[t - 1] - x[t - 2], c)
+        out[t] = z / c
+
+
 @dataclass
 class LureModel:
     """A fitted Lur'e model (see the module docstring).
@@ -125,8 +154,9 @@ class LureModel:
     ----------
     g_u, g_f : ndarray (Q,)
         FIR from the drive and from the nonlinear force [output unit per input unit, per sample].
-    theta : ndarray (2·len(BASIS),)
-        Coefficients of the basis functions, output deviation first, then its rate.
+    theta : ndarray (2·len(BASIS) + len(widths),)
+        Coefficients of the basis functions: of the output deviation, of its rate, then of the hysteresis
+        operators.
     y_scale, v_scale : float
         RMS of the output deviation [output unit] and of its rate [output unit / s] in the fit records.
     step_size : float
@@ -137,6 +167,9 @@ class LureModel:
         ``"one-path"`` (``g_f`` is ``g_u``) or ``"two-path"``.
     info : dict
         Fit figures: ``fit_db`` (free-run NEE of the fit records, mean over records), ``alternations``.
+    widths : tuple of float
+        Widths of the hysteresis operators [RMS of the output deviation] (default :data:`HYSTERESIS_WIDTHS`;
+        ``()``: none).
     """
 
     g_u: np.ndarray
@@ -148,19 +181,31 @@ class LureModel:
     operating_point: float = 0.0
     structure: str = "one-path"
     info: dict = field(default_factory=dict)
+    widths: tuple = HYSTERESIS_WIDTHS
 
     def __post_init__(self):
         self._kinds = np.array([_KIND[k] for _ in range(2) for k, _ in BASIS], dtype=np.int64)
         self._params = np.array([c for _ in range(2) for _, c in BASIS], dtype=np.float64)
         self._signals = np.repeat(np.arange(2), len(BASIS)).astype(np.int64)
+        self._widths = np.array(self.widths, dtype=np.float64).reshape(-1)
+        n_theta = 2 * len(BASIS) + self._widths.size
+        if np.size(self.theta) != n_theta:
+            raise DfidConfigError(f"LureModel: theta has {np.size(self.theta)} coefficients, the basis {n_theta} "
+                                  f"(2 x {len(BASIS)} static functions + {self._widths.size} hysteresis operators)",
+                                  field="theta")
 
     def features(self, deviation: np.ndarray) -> np.ndarray:
-        """The basis functions (K, 2·len(BASIS)) of a measured output deviation (K,), one sample back."""
+        """The basis functions (K, 2·len(BASIS) + len(widths)) of a measured output deviation (K,), one sample
+        back: the static functions of the deviation and its rate, then the hysteresis operators."""
         y = np.asarray(deviation, dtype=np.float64).reshape(-1)
         p = np.concatenate([[0.0], y[:-1]]) / self.y_scale
         v = np.concatenate([[0.0, 0.0], np.diff(y)[:-1]]) / (self.step_size * self.v_scale)
-        return np.column_stack([_phi(int(k), float(c), p if s == 0 else v)
-                                for k, c, s in zip(self._kinds, self._params, self._signals)])
+        cols = [_phi(int(k), float(c), p if s == 0 else v) for k, c, s in zip(self._kinds, self._params, self._signals)]
+        for c in self._widths:
+            out = np.empty(y.size)
+            _hysteresis_column(y / self.y_scale, float(c), out)
+            cols.append(out)
+        return np.column_stack(cols)
 
     def simulate(self, drive, *, deviation: bool = False) -> np.ndarray:
         """Free-run response (K, 1) to ``drive`` (K,) or (K, 1) from rest; NaN from where it diverges
@@ -168,7 +213,8 @@ class LureModel:
         u = np.ascontiguousarray(np.asarray(drive, dtype=np.float64).reshape(-1))
         lin = signal.fftconvolve(u, self.g_u)[:u.size]
         y = _free_run(lin, np.ascontiguousarray(self.g_f), np.ascontiguousarray(self.theta), self._kinds,
-                      self._params, self._signals, self.y_scale, self.v_scale, self.step_size, 1e3 * self.y_scale)
+                      self._params, self._signals, self.y_scale, self.v_scale, self.step_size, 1e3 * self.y_scale,
+                      self._widths)
         return (y if deviation else y + self.operating_point)[:, None]
 
 
@@ -376,13 +422,13 @@ def _nee_db(sim, y) -> float:
     return float(10 * np.log10(np.sum(e ** 2) / max(np.sum(ref ** 2), 1e-300)))
 
 
-def _fit_one(recs, n_taps, step_size, operating_point, g0, two_path, n_alt, ridge):
+def _fit_one(recs, n_taps, step_size, operating_point, g0, two_path, n_alt, ridge, widths):
     y_scale = float(np.sqrt(np.mean(np.concatenate([y for _, y in recs]) ** 2))) or 1.0
     v_scale = float(np.sqrt(np.mean(np.concatenate([np.diff(y) for _, y in recs]) ** 2))) / step_size or 1.0
     g_u = np.array(g0, dtype=np.float64).reshape(-1)[:n_taps] if g0 is not None else \
         ls_fir_records([(u, y) for u, y in recs], n_taps)[:, 0, 0]
-    model = LureModel(g_u, g_u.copy(), np.zeros(2 * len(BASIS)), y_scale, v_scale, step_size,
-                      float(operating_point), "two-path" if two_path else "one-path")
+    model = LureModel(g_u, g_u.copy(), np.zeros(2 * len(BASIS) + len(widths)), y_scale, v_scale, step_size,
+                      float(operating_point), "two-path" if two_path else "one-path", widths=tuple(widths))
     feats = [model.features(y) for _, y in recs]
 
     def conv(x, g):
@@ -422,7 +468,7 @@ def _several_channels(records) -> bool:
 
 
 def fit_lure(records, n_taps: int, step_size: float, operating_point=0.0, *, g0=None,
-             structure: str = "auto", n_alt: int | None = None, ridge: float = 1e-6):
+             structure: str = "auto", n_alt: int | None = None, ridge: float = 1e-6, hysteresis="auto"):
     """Fit a Lur'e model to (drive, response) records.
 
     Parameters
@@ -446,6 +492,9 @@ def fit_lure(records, n_taps: int, step_size: float, operating_point=0.0, *, g0=
         asym-damper's free run divergent; 8 for several, whose FIR solve is dense: see the module docstring).
     ridge : float
         Tikhonov regularization of θ, relative to the mean diagonal of its normal equations.
+    hysteresis : {"auto", True, False}
+        One channel: add the hysteresis operators (:data:`HYSTERESIS_WIDTHS`) to the basis, or not, or fit both
+        and keep the one whose free run fits the records better (default; with ``structure="auto"`` four fits).
 
     Returns
     -------
@@ -470,9 +519,14 @@ def fit_lure(records, n_taps: int, step_size: float, operating_point=0.0, *, g0=
     if not any(np.any(u) for u, _ in recs):
         raise DfidConfigError("fit_lure: no record with a non-zero drive", field="records")
     kinds = ("one-path", "two-path") if structure == "auto" else (structure,)
-    fits = [_fit_one(recs, int(n_taps), float(step_size), operating_point, g0, k == "two-path", int(n_alt), ridge)
-            for k in kinds]
+    if hysteresis not in (True, False, "auto"):
+        raise DfidConfigError(f"fit_lure: hysteresis must be True, False or 'auto', got {hysteresis!r}",
+                              field="hysteresis")
+    options = {"auto": ((), HYSTERESIS_WIDTHS), True: (HYSTERESIS_WIDTHS,), False: ((),)}[hysteresis]
+    fits = [_fit_one(recs, int(n_taps), float(step_size), operating_point, g0, k == "two-path", int(n_alt), ridge, w)
+            for w in options for k in kinds]
     best = min(fits, key=lambda m: m.info["fit_db"])
     if len(fits) > 1:
-        best.info["structures_db"] = {m.structure: m.info["fit_db"] for m in fits}
+        best.info["structures_db"] = {m.structure + (" + hysteresis" if m.widths else ""): m.info["fit_db"]
+                                      for m in fits}
     return best

@@ -118,7 +118,7 @@ class LureModelIteration(UpdateLaw):
 
     def __init__(self, step: float = 1.0, inner_iter: int = 20, structure: str = "auto", n_alt: int | None = None,
                  margin_db: float = 10.0, gain_db: float = 6.0, solve_db: float = -20.0, linear_ok_db: float = -30.0,
-                 predict_check: bool = True, refit: bool = True, max_samples: int = 200_000,
+                 predict_check: bool = True, refit: bool = True, max_samples: int = 200_000, retry_tests: int = 2,
                  lure=None, id_data=None):
         super().__init__()
         self.step = check_step(step, self.name)
@@ -143,6 +143,10 @@ class LureModelIteration(UpdateLaw):
             raise DfidConfigError(f"lure-model: max_samples must be an integer >= 1, got {max_samples!r}",
                                   field="max_samples")
         self.max_samples = int(max_samples)
+        if isinstance(retry_tests, bool) or not isinstance(retry_tests, (int, np.integer)) or retry_tests < 0:
+            raise DfidConfigError(f"lure-model: retry_tests must be an integer >= 0, got {retry_tests!r}",
+                                  field="retry_tests")
+        self.retry_tests = int(retry_tests)
         self.refit = bool(refit)
         self.lure = lure
         self.id_data = [(_columns(u), _columns(y)) for u, y in (id_data or [])]
@@ -199,13 +203,21 @@ class LureModelIteration(UpdateLaw):
         self.inner_db: list = []         # per model step: the offline iteration's NEE on the goal [dB]
         self.kept_previous = 0           # refits that failed their check, the previous model kept instead
         self.predicted_db: list = []     # per model-stage test: (Lur'e, linear) NEE of its prediction [dB]
-        self.model_ok = self.no_model_reason is None and self._judge()
-        if self.no_model_reason is None and not self.model_ok:
+        self.failed_left = self.retry_tests       # refits of a failed model left before the hand-over
+        if self.no_model_reason is not None:      # nothing to fit, or a linear model good enough: none at all
+            self.model_ok = False
+            self.stage = "secant"
+            return
+        self.model_ok = self._judge()
+        self._say_failed()
+
+    def _say_failed(self):
+        if not self.model_ok and self.no_model_reason is None and not self.stages.count("M"):
             self.no_model_reason = (f"the Lur'e model does not predict its records {self.margin_db:g} dB better than "
                                     "the linear model" if self.checks and self.checks[-1][0] is not None
                                     else "the Lur'e model's free run diverges on its records")
-        if not self.model_ok:            # a model that fails at set-up is not used at all
-            self.stage = "secant"
+        elif self.model_ok:
+            self.no_model_reason = None
 
     def _fit(self, records):
         from ..identify.lure import fit_lure
@@ -280,15 +292,25 @@ class LureModelIteration(UpdateLaw):
             own, linear = self.predicted_db[-1]
             if gained < self.gain_db or own is None or (self.predict_check and own >= linear):
                 self.stage = "secant"
-        if self.stage == "model" and self.refit and len(self.tests) > 1 and np.any(u):
+        can_refit = self.refit and len(self.tests) > 1 and bool(np.any(u))
+        if self.stage == "model" and not self.model_ok and (can_refit or not self.refit):
+            if self.failed_left <= 0 or not self.refit:
+                self.stage = "secant"                               # for good: no more refits
+            else:
+                self.failed_left -= 1                               # one more refit, with this test
+        if self.stage == "model" and can_refit:
+            was_ok = self.model_ok
             previous, self.lure = self.lure, self._fit(self.id_data + [(a, b) for a, b in self.tests if np.any(a)])
             self.model_ok = self._judge()
-            if not self.model_ok and previous is not None:
+            if not self.model_ok and was_ok and previous is not None:
                 # a refit whose free run diverges (or falls short of the margin) on a record: the model that
                 # predicted this test is judged on every record again, the new test included
                 self.lure = previous
                 self.model_ok = self._judge()
                 self.kept_previous += 1
+            if self.model_ok:
+                self.failed_left = self.retry_tests
+            self._say_failed()
         self.last_was_model = False
         if self.stage == "model" and self.model_ok:
             sim = self.lure.simulate(u)
@@ -307,7 +329,7 @@ class LureModelIteration(UpdateLaw):
         return {**super().describe(), "inner_iter": self.inner_iter, "structure": self.structure,
                 "n_alt": self.n_alt, "margin_db": self.margin_db, "gain_db": self.gain_db, "solve_db": self.solve_db,
                 "linear_ok_db": self.linear_ok_db, "predict_check": self.predict_check, "refit": self.refit,
-                "max_samples": self.max_samples, "stages": getattr(self, "stages", ""),
+                "max_samples": self.max_samples, "retry_tests": self.retry_tests, "stages": getattr(self, "stages", ""),
                 "model_stage": "used" if getattr(self, "no_model_reason", None) is None
                 else f"none: {self.no_model_reason}",
                 "structure_used": None if lure is None else lure.structure,
