@@ -18,6 +18,18 @@ friction acts at its force), ``"two-path"`` fits both (a rig pad that moves the 
 suspension's forces act on the body), ``"auto"`` fits both and keeps the one that simulates its
 own records best.
 
+A filled-rubber mount or any article with rate-independent loss has forces that depend on the
+motion's history, not on the current state: hysteresis, which no static function describes. With
+one channel the basis therefore also holds five hysteresis operators of the output deviation,
+Bouc-Wen operators with n = 1 (Bouc 1967, Wen 1976; a smooth version of the play operators of a
+Prandtl-Ishlinskii model): ``dz = dx (1 - (β sgn(dx z) + γ)|z|)`` with ``β = γ = 1/(2c)``, which
+follows the deviation ``x`` after a reversal and saturates at ±c, at widths c = 0.03, 0.1, 0.3, 1 and
+3 RMS (:data:`HYSTERESIS_WIDTHS`), fed back through the same FIR as the static functions.
+``hysteresis="auto"`` (the default) fits the model with and without them and keeps the better
+free run. Measured on the zoo's Bouc-Wen mount (broadband, 10 s target, fresh excitation):
+−30.0 dB with them, −18.7 without, −13.6 dB for the linear model; on the rest of the zoo the fits
+without them were kept or the counts of tests did not change.
+
 The fit is alternating least squares in the series-parallel form (the measured output inside the
 basis), all linear solves: θ given the FIRs (M unknowns), then each FIR given the rest (a
 Toeplitz least-squares FIR, :func:`~dfid_fmi.identify.fir.ls_fir_records`). The model is then

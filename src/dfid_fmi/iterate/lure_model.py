@@ -13,8 +13,10 @@ A model is only worth its predictions, so the law judges it on every record it h
 * **model stage**: the Lur'e model is used only while its free run predicts every record (the
   identification and every test) at least ``margin_db`` better than the linear model does, and only
   when the offline iteration on it reaches ``solve_db`` on the goal (a model that diverges on the goal
-  gives no step). There is no model stage when the model fails that test at set-up, or when the
-  linear model already predicts fresh data to ``linear_ok_db`` (−30 dB);
+  gives no step). A model that fails the check (at set-up, or a refit, unless the previous model still
+  passes) is refitted with each of the next ``retry_tests`` tests, which are at the target's level
+  where the identification may not be, before the law hands over for good. There is no model stage
+  when the linear model already predicts fresh data to ``linear_ok_db`` (−30 dB);
 * **secant stage**: otherwise the test is the step of an :class:`~.adaptive_frf.AdaptiveInverseFRF`
   that has seen every test played (its multi-secant FRF and its Anderson step learn from the
   model stage's tests too). The law hands over for good when a model-based test gains less than
@@ -85,8 +87,9 @@ class LureModelIteration(UpdateLaw):
         The model is used only while its free run predicts every record at least this much better than
         the linear model [dB] (default 10). Measured on the zoo: where the model paid (asym-damper, bump-stop
         paper-like, friction, the pad quarter car paper-like) it fitted the identification record 17–34 dB
-        better than the linear model; on bouc-wen broadband (hysteresis, which a static nonlinearity does
-        not describe) 6.6 dB better, and its first test was −5.7 dB against the secant stage's −10.6.
+        better than the linear model; on bouc-wen broadband 6.6 dB better without the hysteresis operators
+        (a static nonlinearity does not describe hysteresis), and its first test was −5.7 dB against the
+        secant stage's −10.6; 17 dB better with them, and it took 3 tests instead of 5.
     gain_db : float
         Hand over to the secant stage for good when a model-based test gains less than this on the best
         dynamic NEE so far (the log's ``nee_dyn_db``) [dB] (default 6).
@@ -103,6 +106,9 @@ class LureModelIteration(UpdateLaw):
         Hand over when the model predicted its last test no better than the linear model (default True).
     refit : bool
         Refit the Lur'e model on the identification record and every test before each step (default True).
+    retry_tests : int
+        A model that fails the check is refitted with each of the next this many tests before the hand-over
+        (default 2; 0: a model that fails at set-up is never used).
     max_samples : int
         No model stage for records longer than this [rows] (default 200 000: 200 s at 1 kHz): the model's free
         run costs O(rows × taps) per offline iteration.
