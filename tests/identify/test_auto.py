@@ -96,3 +96,36 @@ def test_identification_measures_the_mean_a_rectifying_plant_makes(tmp_path):
     assert got["asym-damper"] > -20 and got["lightly-damped"] < -60
     model.save(tmp_path / "m.npz")
     assert LinearModel.load(tmp_path / "m.npz").info["unexplained_mean_db"] == [got["lightly-damped"]]
+
+
+def test_a_level_pilot_corrects_a_gain_the_linearization_at_rest_misjudges(capsys):
+    """The zoo's friction carriage sticks for the probe's small pulses (heavily damped about rest), so the level
+    from the linearization drives it ~4x the target's RMS; the pilot measures that and scales the level."""
+    from dfid_fmi.identify.narx import identification_data
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    rig = _Counting(zoo_rig("friction"))
+    target = zoo_targets("friction", duration_s=10.0)["paper-like"]
+    model = model_for_target(rig, target, progress=False)
+    ratio = model.info["auto"]["pilot_ratio"]
+    assert ratio > 2.0, ratio                         # measured: 4.3; the identification record then 0.80
+    assert "level pilot's response rms is" in capsys.readouterr().err
+    _, y = identification_data(rig.rig, model)
+    got = np.sqrt(np.mean((y - model.operating_point) ** 2)) / model.info["auto"]["target_response_rms"]
+    assert 0.5 < got < 2.0, got
+    assert rig.samples * rig.step_size <= 60.0 + 1e-9
+
+
+def test_the_pilot_keeps_a_level_that_is_right_and_is_the_validation_record():
+    class Recording(_Counting):
+        def play(self, drive):
+            self.drives = getattr(self, "drives", []) + [np.array(drive)]
+            return super().play(drive)
+
+    rig = Recording(_oscillator(1.0))
+    model = model_for_target(rig, _target(), duration_s=8.0, progress=False)
+    ratio = model.info["auto"]["pilot_ratio"]
+    assert 0.5 <= ratio <= 2.0, ratio
+    played = [d for d in rig.drives if np.any(d)]
+    assert not any(np.array_equal(a, b) for i, a in enumerate(played) for b in played[i + 1:])   # none twice
+    assert np.isfinite(model.quality["fresh"])

@@ -70,6 +70,58 @@ def test_a_divergent_free_run_is_nan_from_where_it_leaves_the_data():
     assert np.all(np.abs(y[:first]) <= 1e3 * model.y_scale)
 
 
+def test_an_implicit_rate_solves_its_equation_and_sticks_where_the_explicit_one_chatters():
+    """A steep friction-like force of the rate: each implicit step solves y = G_u u - G_f F(y, (y - y_prev)/h);
+    fed back one sample late the same force is an explicit Euler step of a stiff damper and chatters."""
+    h = 0.001
+    n = 600
+    t = (np.arange(n) + 1) * h                                     # a response from the first sample: g_f[0] != 0
+    g = h * np.exp(-0.1 * 2 * np.pi * 3.0 * t) * np.sin(2 * np.pi * 3.0 * t)
+    theta = np.zeros(2 * len(BASIS) + len(HYSTERESIS_WIDTHS))
+    v_scale = 1.0
+    theta[len(BASIS) + BASIS.index(("tanh", 0.01))] = 5.0 * h * v_scale / g[0]   # slope 5 x the explicit limit 2
+    stick = 0.01 * theta[len(BASIS) + BASIS.index(("tanh", 0.01))]       # the largest friction force
+    u = 2.0 * stick * np.sin(2 * np.pi * 1.0 * np.arange(3000) * h)      # sticks at every reversal
+    implicit = LureModel(g, g, theta, y_scale=1.0, v_scale=v_scale, step_size=h, rate="implicit")
+    explicit = LureModel(g, g, theta, y_scale=1.0, v_scale=v_scale, step_size=h)
+    y = implicit.simulate(u)[:, 0]
+    assert np.all(np.isfinite(y))
+    force = implicit.features(y) @ theta
+    again = np.convolve(u, g)[:u.size] - np.convolve(force, g)[:u.size]
+    assert np.max(np.abs(again - y)) <= 1e-9 * np.max(np.abs(y)), np.max(np.abs(again - y))
+    ye = explicit.simulate(u)[:, 0]
+    flips = [int(np.sum(np.diff(np.sign(np.diff(x))) != 0)) for x in (y, ye)]
+    stuck = [float(np.mean(np.abs(np.diff(x)) / h < 0.01 * v_scale)) for x in (y, ye)]
+    # measured: 22 reversals of the rate and 39 % of the time stuck, against 906 and 8.6 % explicit
+    assert np.all(np.isfinite(ye)) and flips[0] < 40 and flips[1] > 10 * flips[0], flips
+    assert stuck[0] > 3 * stuck[1], stuck
+    with pytest.raises(DfidConfigError, match="rate must be") as exc:
+        LureModel(g, g, theta, y_scale=1.0, v_scale=1.0, step_size=h, rate="central")
+    assert exc.value.field == "rate"
+
+
+def test_an_implicit_rate_predicts_a_sticking_friction_carriage_where_the_explicit_one_does_not():
+    """The zoo's friction carriage (Coulomb + Stribeck, smoothed over 1 mm/s), identified as `dfid run` does,
+    judged on the target's own drive (out of sample, at the target's level)."""
+    from dfid_fmi.identify.narx import identification_data
+    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    rig = zoo_rig("friction")
+    zt = zoo_targets("friction", duration_s=10.0)
+    model = identify_model(IdentificationSpec(), rig, zt["broadband"], progress=False)
+    u, y = identification_data(rig, model)
+    args = ([(u, y)], model.n_taps, rig.step_size, float(model.operating_point[0]))
+    implicit = fit_lure(*args, g0=model.taps[:, 0, 0])
+    explicit = fit_lure(*args, g0=model.taps[:, 0, 0], rate="explicit")
+    d, target = zt.drives["broadband"][:, 0], zt["broadband"][:, 0]
+    own, late = _nee_dyn(implicit.simulate(d)[:, 0], target), _nee_dyn(explicit.simulate(d)[:, 0], target)
+    linear = _nee_dyn(model.predict(d)[:, 0], target)
+    # measured: -41.6 dB implicit, -27.5 explicit, -12.5 dB for the linear model
+    assert implicit.rate == "implicit" and explicit.rate == "explicit"
+    assert own < late - 8 and own < linear - 20, (own, late, linear)
+
+
 def test_errors_name_the_setting():
     u = np.ones(100)
     with pytest.raises(DfidConfigError, match="structure must be") as exc:
@@ -88,6 +140,9 @@ def test_errors_name_the_setting():
     assert exc.value.field == "structure"
     with pytest.raises(DfidConfigError, match="non-zero drive"):
         fit_lure([(np.zeros(100), u)], 10, 0.001)
+    with pytest.raises(DfidConfigError, match="rate must be") as exc:
+        fit_lure([(u, u)], 10, 0.001, rate="central")
+    assert exc.value.field == "rate"
 
 
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import DivergenceError, DfidConfigError, ExcitationError, StepError
 from .excitation import band_limited_noise
-from .identify import identify
+from .identify import _noise_maker, _rms_per_input, identify
 from .linearize import numeric_linearization
 
 __all__ = ["target_band_hz", "model_for_target", "check_excitation_level", "input_scale", "LEVEL_RANGE"]
@@ -54,7 +54,12 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
       a quarter of the excitation's samples over the number of inputs, so the least-squares fit
       has four samples per unknown; a cap is said, never silent);
     * level: the RMS that makes the (linearized) rig's response RMS equal the target's dynamic
-      RMS, lowered by halves if the rig fails;
+      RMS; then checked on the rig by a pilot, the fresh validation excitation played first: a level
+      whose response RMS is off by more than :data:`LEVEL_TOLERANCE` (the linearization at rest misjudges
+      the gain at the target's level: a friction that sticks for small pulses) is scaled by the ratio, and
+      said (the validation is then played again at the new level, the excitation shortened to stay within
+      the budget); else the pilot is the validation record, at no extra rig time; lowered by halves if the
+      rig fails;
     * rig time: probe, excitation and a fresh validation excitation (a quarter of the
       excitation's length) within ``budget_s`` seconds, unless ``duration_s`` fixes the
       excitation's length. A rig that stays at rest under a zero drive is not played at rest again.
@@ -75,31 +80,60 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     def _cap(seconds):               # least squares: unknowns per output (M·q) at most a quarter of the samples
         return max(64, int(seconds / h) // (4 * m_n))
 
-    if duration_s is None:
-        probe_s = (1 + 2 * m_n) * pulse.n_taps * h                  # numeric_linearization: rest + ± per input
-        q_fit = q
-        for _ in range(3):          # the FIR's tails are rig time too: shorter taps leave more excitation
-            duration_s = max(10.0, (budget_s - probe_s - 2 * q_fit * h) / 1.25)
-            q_fit = min(q, _cap(duration_s))
-    cap = _cap(duration_s)
-    if q > cap:
-        print(f"identify: the pulse response lasts {q * h:.3g} s but {duration_s:g} s of excitation support an FIR "
-              f"of {cap * h:.3g} s at most: using {cap} taps (the model misses the tail; a longer duration_s helps)",
-              file=sys.stderr, flush=True)
-        q = cap
+    def _plan(spent_s):              # excitation length for the rig time left after ``spent_s``
+        q_fit, seconds = q, None
+        for _ in range(3):           # the FIR's tails are rig time too: shorter taps leave more excitation
+            seconds = max(10.0, (budget_s - spent_s - 2 * q_fit * h) / 1.25)
+            q_fit = min(q, _cap(seconds))
+        return seconds
+
+    given = duration_s is not None
+    probe_s = (1 + 2 * m_n) * pulse.n_taps * h                      # numeric_linearization: rest + ± per input
+    if not given:
+        duration_s = _plan(probe_s)
+    q = _capped(q, _cap(duration_s), duration_s, h)
     rms, want, rms_text = _excitation_rms(rig, target, pulse, band, duration_s, seed)
     check_excitation_level(rig, rms, want)
+    rest = pulse.operating_point if pulse.info.get("at_rest") else None
+    # the level pilot is the fresh validation excitation, played first: kept as the validation record when the
+    # level stays (no rig time added); when the level is scaled the validation is played again at the new level,
+    # and the excitation is shortened to stay within the budget
+    pilot = _noise_maker(rig, _rms_per_input(rms, m_n), band, duration_s / 4, q, None)(seed + 1)
+    play_rig, pilot_ratio = rig, None
+    try:
+        response = rig.play(pilot)
+    except (StepError, DivergenceError) as exc:
+        print(f"identify: the rig failed on the level pilot ({exc}); keeping the level", file=sys.stderr, flush=True)
+    else:
+        on = pilot.shape[0] - q                                    # rows with the noise on (then a silent tail)
+        at_rest = np.broadcast_to(rest, response.shape) if rest is not None else rig.play(np.zeros_like(pilot))
+        got = float(np.sqrt(np.mean((response[:on] - at_rest[:on]) ** 2)))
+        pilot_ratio = got / want if want > 0 else None
+        if pilot_ratio is not None and np.isfinite(pilot_ratio) and pilot_ratio > 0 and \
+                not 1.0 / LEVEL_TOLERANCE <= pilot_ratio <= LEVEL_TOLERANCE:
+            scaled = rms / pilot_ratio
+            text = ", ".join(f"{r:.4g} {n}" for r, n in zip(np.atleast_1d(scaled), rig.inputs))
+            if not given:
+                duration_s = _plan(probe_s + pilot.shape[0] * h * (1 if rest is not None else 2))
+                q = _capped(q, _cap(duration_s), duration_s, h)
+            print(f"identify: the level pilot's response rms is {pilot_ratio:.2g} x the target's (the plant is not "
+                  f"linear about rest): excitation rms {rms_text} -> {text}, {duration_s:.3g} s of excitation",
+                  file=sys.stderr, flush=True)
+            check_excitation_level(rig, scaled, want)
+            rms, rms_text = scaled, text
+        else:
+            play_rig = _Replay(rig, pilot, response)
     if progress:
         print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps, excitation rms "
               f"{rms_text} for a response rms of {want:.4g}", file=sys.stderr, flush=True)
     last = None
     for attempt in range(max_retries):
         try:
-            model = identify(rig, method, band_hz=band, rms=rms, duration_s=duration_s, seed=seed,
-                             n_taps=q, progress=progress, validate_s=duration_s / 4,
-                             rest=pulse.operating_point if pulse.info.get("at_rest") else None)
+            model = identify(play_rig, method, band_hz=band, rms=rms, duration_s=duration_s, seed=seed,
+                             n_taps=q, progress=progress, validate_s=duration_s / 4, rest=rest)
             model.info["auto"] = {"band_hz": list(band), "rms": np.atleast_1d(rms).tolist(), "n_taps": q,
-                                  "target_response_rms": want, "retries": attempt}
+                                  "target_response_rms": want, "retries": attempt,
+                                  "pilot_ratio": pilot_ratio}
             return model
         except ExcitationError as exc:
             last = exc
@@ -107,6 +141,37 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
             if progress:
                 print("identify: the rig failed, retrying at half the level", file=sys.stderr, flush=True)
     raise last
+
+
+#: the level pilot's response RMS over the target's beyond which the level is scaled (a factor, either way)
+LEVEL_TOLERANCE = 2.0
+
+
+def _capped(q: int, cap: int, duration_s: float, h: float) -> int:
+    if q > cap:
+        print(f"identify: the pulse response lasts {q * h:.3g} s but {duration_s:g} s of excitation support an FIR "
+              f"of {cap * h:.3g} s at most: using {cap} taps (the model misses the tail; a longer duration_s helps)",
+              file=sys.stderr, flush=True)
+        return cap
+    return q
+
+
+class _Replay:
+    """A rig proxy that answers the one drive already played with its recorded response (the level pilot, reused
+    as the validation record), and plays everything else."""
+
+    def __init__(self, rig, drive, response):
+        self.rig, self._drive, self._response = rig, drive, response
+
+    def __getattr__(self, name):
+        return getattr(self.rig, name)
+
+    def play(self, drive, *args, **kwargs):
+        if self._drive is not None and not args and not kwargs and np.shape(drive) == self._drive.shape \
+                and np.array_equal(drive, self._drive):
+            self._drive = None
+            return self._response.copy()
+        return self.rig.play(drive, *args, **kwargs)
 
 
 #: an excitation level outside [LEVEL_RANGE[0], LEVEL_RANGE[1]] × the input's scale is refused
