@@ -129,3 +129,35 @@ def test_the_pilot_keeps_a_level_that_is_right_and_is_the_validation_record():
     played = [d for d in rig.drives if np.any(d)]
     assert not any(np.array_equal(a, b) for i, a in enumerate(played) for b in played[i + 1:])   # none twice
     assert np.isfinite(model.quality["fresh"])
+
+
+def test_a_white_pilot_with_low_coherence_brings_an_excitation_shaped_like_the_needed_drive(capsys, tmp_path):
+    """The zoo's pad quarter car: white pad motion up to 35 Hz jacks the asymmetric damper, so the deflection is
+    mostly not linear in it; the identification then uses noise with the spectrum of the drive the target needs
+    (estimated through the pilot), and keeps the pilot's record for the laws that refit on records."""
+    from dfid_fmi.identify.auto import COHERENCE_GATE
+    from dfid_fmi.identify.model import LinearModel
+    from dfid_fmi.iterate import make_law
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    rig = _Counting(zoo_rig("quarter-car-pad"))
+    target = zoo_targets("quarter-car-pad", duration_s=20.0)["broadband"]     # 10 s: coherence 0.77, no gate
+    model = model_for_target(rig, target, progress=False)
+    auto = model.info["auto"]
+    assert auto["pilot_coherence"] < COHERENCE_GATE and auto["excitation"] == "drive-shaped", auto
+    assert "shaped like the drive the target needs" in capsys.readouterr().err
+    assert rig.samples * rig.step_size <= 60.0 + 1e-9
+    h = rig.step_size
+
+    def high_share(u):                      # share of the drive's energy above 20 Hz
+        p = np.abs(np.fft.rfft(u[:, 0])) ** 2
+        return p[np.fft.rfftfreq(u.shape[0], h) > 20.0].sum() / p.sum()
+
+    # measured: 0.2 % of the shaped excitation's energy above 20 Hz, 45 % of the white pilot's (coherence 0.58)
+    assert high_share(model.data[0]) < 0.1 * high_share(model.pilot_data[0])
+    assert model.pilot_data[0].shape[0] == model.pilot_data[1].shape[0]
+    law = make_law("lure-model", rig=rig.rig, model=model)
+    assert len(law.id_data) == 2
+    model.save(tmp_path / "m.npz")
+    again = LinearModel.load(tmp_path / "m.npz")
+    assert all(np.array_equal(a, b) for a, b in zip(again.pilot_data, model.pilot_data))

@@ -14,20 +14,25 @@ def _nee_dyn(sim, y):
     return nee_db(e - e.mean(), y - y.mean())
 
 
-@pytest.fixture(scope="module")
-def asym():
-    """The zoo's asymmetric damper, identified as `dfid run` does, and a fresh excitation's record."""
+def _identified(name, kind):
+    """A zoo plant identified as `dfid run` does for its 10 s target, its identification record, and a fresh
+    excitation's record."""
     from dfid_fmi.identify.narx import identification_data
     from dfid_fmi.spec import IdentificationSpec, identify_model
     from dfid_fmi.zoo import zoo_rig, zoo_targets
 
-    rig = zoo_rig("asym-damper")
-    model = identify_model(IdentificationSpec(), rig, zoo_targets("asym-damper", duration_s=10.0)["paper-like"],
-                           progress=False)
+    rig = zoo_rig(name)
+    model = identify_model(IdentificationSpec(), rig, zoo_targets(name, duration_s=10.0)[kind], progress=False)
     info = model.info
     fresh = band_limited_noise(info["duration_s"], rig.step_size, tuple(info["band_hz"]), 1.0, seed=info["seed"] + 1,
                                n_channels=1, tail_s=1.0) * np.asarray(info["rms"])
     return rig, model, identification_data(rig, model), (fresh, rig.play(fresh))
+
+
+@pytest.fixture(scope="module")
+def asym():
+    """The zoo's asymmetric damper, identified as `dfid run` does, and a fresh excitation's record."""
+    return _identified("asym-damper", "paper-like")
 
 
 def test_predicts_fresh_data_of_a_rectifying_damper_far_better_than_the_linear_model(asym):
@@ -35,7 +40,7 @@ def test_predicts_fresh_data_of_a_rectifying_damper_far_better_than_the_linear_m
     lure = fit_lure([(u, y)], model.n_taps, rig.step_size, float(model.operating_point[0]), g0=model.taps[:, 0, 0])
     own = _nee_dyn(lure.simulate(u2)[:, 0], y2[:, 0])
     linear = _nee_dyn(model.predict(u2)[:, 0], y2[:, 0])
-    # measured: -48.0 dB against the linear model's -16.7 dB
+    # measured: -50.6 dB against the linear model's -16.7 dB
     assert own < linear - 20 and own < -35, (own, linear)
     assert lure.simulate(u2).shape == (u2.shape[0], 1)
 
@@ -168,18 +173,8 @@ def test_several_channels_predict_a_coupled_plant_with_stiffening_corners_far_be
 
 def test_hysteresis_operators_predict_an_elastomer_mount_where_static_functions_do_not():
     """The zoo's Bouc-Wen mount, identified as `dfid run` does, judged on a fresh excitation."""
-    from dfid_fmi.identify.narx import identification_data
-    from dfid_fmi.spec import IdentificationSpec, identify_model
-    from dfid_fmi.zoo import zoo_rig, zoo_targets
-
-    rig = zoo_rig("bouc-wen")
-    model = identify_model(IdentificationSpec(), rig, zoo_targets("bouc-wen", duration_s=10.0)["broadband"],
-                           progress=False)
-    info = model.info
-    fresh = band_limited_noise(info["duration_s"], rig.step_size, tuple(info["band_hz"]), 1.0, seed=info["seed"] + 1,
-                               n_channels=1, tail_s=1.0) * np.asarray(info["rms"])
-    y2 = rig.play(fresh)[:, 0]
-    u, y = identification_data(rig, model)
+    rig, model, (u, y), (fresh, y2) = _identified("bouc-wen", "broadband")
+    y2 = y2[:, 0]
     args = ([(u, y)], model.n_taps, rig.step_size, float(model.operating_point[0]))
     with_ops = fit_lure(*args, g0=model.taps[:, 0, 0], hysteresis=True)
     static = fit_lure(*args, g0=model.taps[:, 0, 0], hysteresis=False)

@@ -35,7 +35,7 @@ def test_a_rectifying_damper_takes_fewer_tests_than_on_the_linear_model(asym):
     with_model = _run(rig, target, model, lure)
     secant = _run(rig, target, model, make_law("adaptive-frf", rig=rig, model=model))
     first, first_secant = with_model.log["nee_dyn_db"][1], secant.log["nee_dyn_db"][1]
-    # measured on this 10 s target: -49.4 dB at the first test against -8.4 (adaptive-frf: 4 tests)
+    # measured on this 10 s target: -51.9 dB at the first test against -8.4 (adaptive-frf: 4 tests)
     assert lure.stages.startswith("M")
     assert first < first_secant - 20, (first, first_secant)
     assert with_model.iterations_to_threshold is not None and with_model.iterations_to_threshold <= 2
@@ -72,7 +72,7 @@ def test_hysteresis_takes_fewer_tests_than_adaptive_frf():
     law = make_law("lure-model", rig=rig, model=model)
     with_model = _run(rig, target, model, law, max_iter=5)
     secant = _run(rig, target, model, make_law("adaptive-frf", rig=rig, model=model), max_iter=5)
-    # measured on this 10 s target: -16.6 -30.4 -47.8 dB (3 tests) against adaptive-frf's 5
+    # measured on this 10 s target: -18.7 -32.5 -49.4 dB (3 tests) against adaptive-frf's 5
     assert law.describe()["model_stage"] == "used" and law.stages.startswith("MM") and law.lure.widths
     n, n_secant = with_model.iterations_to_threshold, secant.iterations_to_threshold
     assert n is not None and n <= 3 and (n_secant is None or n < n_secant), (n, n_secant)
@@ -156,3 +156,16 @@ def test_without_a_model_stage_it_is_adaptive_frf_and_says_why(linear_rig, model
     law = LureModelIteration(id_data=[(np.ones(100), np.ones(100))], max_samples=50)
     law.setup(loaded, np.zeros((100, 1)))
     assert "max_samples = 50" in law.describe()["model_stage"]
+
+
+def test_a_sticking_friction_carriage_takes_one_test():
+    """The zoo's friction carriage: the identification at the target's level (the level pilot) and the implicit
+    rate (a steep friction that sticks in free run) give a model that predicts the target's drive."""
+    rig, target, model = _cell("friction", "broadband")
+    law = make_law("lure-model", rig=rig, model=model)
+    with_model = _run(rig, target, model, law, max_iter=3)
+    secant = _run(rig, target, model, make_law("adaptive-frf", rig=rig, model=model), max_iter=3)
+    assert model.info["auto"]["pilot_ratio"] > 2.0 and law.lure.rate == "implicit"
+    n, n_secant = with_model.iterations_to_threshold, secant.iterations_to_threshold
+    # measured on this 10 s target: -41.5 dB at the first test; adaptive-frf -12.4 -17.1 -27.2 (pilot ratio 4.0)
+    assert n is not None and n <= 2 and (n_secant is None or n < n_secant), (n, n_secant)

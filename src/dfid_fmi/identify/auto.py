@@ -60,6 +60,12 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
       said (the validation is then played again at the new level, the excitation shortened to stay within
       the budget); else the pilot is the validation record, at no extra rig time; lowered by halves if the
       rig fails;
+    * spectrum: white in the band, unless (one input, one output) the pilot's coherence weighted by the
+      target's spectrum is below :data:`COHERENCE_GATE`: the output is then mostly not linear in white
+      noise at this level (a damper that rectifies high-frequency motion into a slow drift), and the
+      excitation and its validation are noise with the spectrum of the drive the target needs, estimated
+      through the pilot's H1 (said; the pilot's record is kept as ``model.pilot_data``, the excitation
+      shortened to stay within the budget);
     * rig time: probe, excitation and a fresh validation excitation (a quarter of the
       excitation's length) within ``budget_s`` seconds, unless ``duration_s`` fixes the
       excitation's length. A rig that stays at rest under a zero drive is not played at rest again.
@@ -99,7 +105,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     # level stays (no rig time added); when the level is scaled the validation is played again at the new level,
     # and the excitation is shortened to stay within the budget
     pilot = _noise_maker(rig, _rms_per_input(rms, m_n), band, duration_s / 4, q, None)(seed + 1)
-    play_rig, pilot_ratio = rig, None
+    play_rig, pilot_ratio, coh = rig, None, None
     try:
         response = rig.play(pilot)
     except (StepError, DivergenceError) as exc:
@@ -123,6 +129,29 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
             rms, rms_text = scaled, text
         else:
             play_rig = _Replay(rig, pilot, response)
+        if m_n == 1 and len(rig.outputs) == 1:
+            dev_t = target[:, 0] - target[:, 0].mean()
+            coh = _weighted_coherence(pilot[:on, 0], response[:on, 0] - at_rest[:on, 0], dev_t, h)
+            if coh < COHERENCE_GATE:
+                spent = probe_s + pilot.shape[0] * h * (1 if rest is not None else 2)
+                if not given:
+                    duration_s = _plan(spent)
+                    q = _capped(q, _cap(duration_s), duration_s, h)
+                shape, d_rms = _drive_shape(pilot[:on, 0], response[:on, 0] - at_rest[:on, 0], dev_t, h, band)
+                excitation, fresh = (_shaped(shape, d_rms, band, t_s, h, q, seed_) for t_s, seed_ in
+                                     ((duration_s, seed), (duration_s / 4, seed + 1)))
+                print(f"identify: the white pilot's coherence, weighted by the target's spectrum, is {coh:.2f} "
+                      f"(below {COHERENCE_GATE:g}: a linear model from white noise would predict the rig to about "
+                      f"{10 * np.log10(max(1 - coh, 1e-12)):.0f} dB): identifying instead with {duration_s:.3g} s of "
+                      f"noise shaped like the drive the target needs (its estimate from the pilot: rms "
+                      f"{d_rms:.4g} {rig.inputs[0]})", file=sys.stderr, flush=True)
+                model = identify(rig, method, excitation=excitation, fresh_excitation=fresh, n_taps=q,
+                                 progress=progress, rest=rest)
+                model.info["auto"] = {"band_hz": list(band), "rms": [d_rms], "n_taps": q,
+                                      "target_response_rms": want, "retries": 0, "pilot_ratio": pilot_ratio,
+                                      "pilot_coherence": coh, "excitation": "drive-shaped"}
+                model.pilot_data = (pilot, response)
+                return model
     if progress:
         print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps, excitation rms "
               f"{rms_text} for a response rms of {want:.4g}", file=sys.stderr, flush=True)
@@ -133,7 +162,8 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
                              n_taps=q, progress=progress, validate_s=duration_s / 4, rest=rest)
             model.info["auto"] = {"band_hz": list(band), "rms": np.atleast_1d(rms).tolist(), "n_taps": q,
                                   "target_response_rms": want, "retries": attempt,
-                                  "pilot_ratio": pilot_ratio}
+                                  "pilot_ratio": pilot_ratio, "pilot_coherence": coh,
+                                  "excitation": "band-limited white"}
             return model
         except ExcitationError as exc:
             last = exc
@@ -145,6 +175,52 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
 
 #: the level pilot's response RMS over the target's beyond which the level is scaled (a factor, either way)
 LEVEL_TOLERANCE = 2.0
+#: below this coherence of the white pilot (weighted by the target's spectrum) a single-channel rig is identified
+#: with noise shaped like the drive the target needs (the coherence threshold of :func:`~.identify.identify`)
+COHERENCE_GATE = 0.75
+_NPERSEG = 2048
+
+
+def _welch_segment(n: int) -> int:
+    return int(min(_NPERSEG, max(64, n // 4)))
+
+
+def _weighted_coherence(u, y, target_dev, h: float) -> float:
+    """Coherence of (u, y), averaged over frequency with the target's power spectrum as the weight."""
+    from scipy import signal
+
+    nper = _welch_segment(u.size)
+    _, c = signal.coherence(u, y, fs=1.0 / h, nperseg=nper)
+    _, pt = signal.welch(target_dev, fs=1.0 / h, nperseg=nper)
+    return float(np.sum(pt * np.nan_to_num(c)) / max(np.sum(pt), 1e-300))
+
+
+def _drive_shape(u, y, target_dev, h: float, band):
+    """The power spectrum of the drive the target needs: the target's (Welch, segments of up to 8192 samples)
+    over the pilot's H1 gain squared (coarser: the pilot is short; regularized at 1e-3 of its peak), zero at DC
+    and outside the band, smoothed over 0.5 Hz: ``(shape(f), its RMS)``."""
+    from scipy import signal
+
+    nper = _welch_segment(u.size)
+    fc, puu = signal.welch(u, fs=1.0 / h, nperseg=nper)
+    _, puy = signal.csd(u, y, fs=1.0 / h, nperseg=nper)
+    inside = (fc >= band[0]) & (fc <= band[1]) & (puu > 1e-12 * puu.max())
+    g2 = np.where(inside, np.abs(puy / np.where(inside, puu, 1.0)) ** 2, 0.0)
+    f, ptt = signal.welch(target_dev, fs=1.0 / h, nperseg=int(min(8192, target_dev.size)))
+    g2f = np.interp(f, fc, g2)
+    pdd = np.where((f > 0) & (f >= band[0]) & (f <= band[1]), ptt / np.maximum(g2f, 1e-3 * g2.max()), 0.0)
+    width = max(1, int(round(0.5 / f[1])))
+    pdd = np.convolve(pdd, np.ones(width) / width, mode="same")
+    pdd[f == 0] = 0.0
+    d_rms = float(np.sqrt(np.sum(pdd) * (f[1] - f[0])))
+    return (lambda x: np.sqrt(np.interp(x, f, pdd))), d_rms
+
+
+def _shaped(shape, rms: float, band, duration_s: float, h: float, q: int, seed: int) -> np.ndarray:
+    from .excitation import _n_samples, _shaped_noise, fade_and_scale
+
+    x = _shaped_noise(_n_samples(duration_s, h), 1, 1.0 / h, band, seed, shape)
+    return fade_and_scale(x, rms, h, fade_s=0.5, tail_s=q * h)
 
 
 def _capped(q: int, cap: int, duration_s: float, h: float) -> int:

@@ -50,7 +50,7 @@ def identify(rig, method: str = "lms", *, excitation=None, band_hz=(0.0, 40.0), 
              duration_s: float = 60.0, seed: int = 0, n_taps: int = 1000, epochs: int = 100,
              mu_n: float = 0.5, nperseg: int = 8192, tail_s: float | None = None,
              coherence_threshold: float = 0.75, validate: bool = True, validate_s: float | None = None,
-             rest=None, progress: bool = False) -> LinearModel:
+             rest=None, progress: bool = False, fresh_excitation=None) -> LinearModel:
     """Identify a linear FIR model (P x M bank) of a rig.
 
     Parameters
@@ -82,6 +82,9 @@ def identify(rig, method: str = "lms", *, excitation=None, band_hz=(0.0, 40.0), 
         played (less rig time); by default they are.
     progress : bool
         Print progress to stderr.
+    fresh_excitation : array_like, shape (K2,) or (K2, M), optional
+        The fresh drive to rate the model on (``quality["fresh"]``), e.g. with an ``excitation`` given
+        (which otherwise gets no fresh rating).
 
     Returns
     -------
@@ -107,8 +110,8 @@ def identify(rig, method: str = "lms", *, excitation=None, band_hz=(0.0, 40.0), 
         make = _noise_maker(rig, rms_arr, band_hz, duration_s, n_taps, tail_s)
         u = _drive(rig, excitation, make, info, rms_arr=rms_arr, band_hz=band_hz, duration_s=duration_s,
                    seed=seed)
-        fresh = None
-        if validate and excitation is None:
+        fresh = None if fresh_excitation is None else _as_drive(fresh_excitation, len(rig.inputs))
+        if validate and excitation is None and fresh is None:
             fresh = make(seed + 1) if validate_s is None else _noise_maker(
                 rig, rms_arr, band_hz, validate_s, n_taps, tail_s)(seed + 1)
         model = _identify_from_record(rig, method, u, info, n_taps=n_taps, epochs=epochs, mu_n=mu_n,
@@ -135,6 +138,15 @@ def _identify_from_record(rig, method, u, info, *, n_taps, epochs, mu_n, nperseg
         y2, _ = _play_excitation(rig, fresh, info["rms"], base2)
         model.quality["fresh"] = nee_db(y2 - model.predict(fresh, deviation=True), y2)
     return model
+
+
+def _as_drive(x, n_in: int) -> np.ndarray:
+    x = np.asarray(x, dtype=np.float64)
+    x = x[:, None] if x.ndim == 1 else x
+    if x.ndim != 2 or x.shape[1] != n_in:
+        raise DfidConfigError(f"fresh_excitation must be (K,) or (K, {n_in}), got shape {x.shape}",
+                              field="fresh_excitation")
+    return x
 
 
 def _check_method(method, n_in: int) -> str:

@@ -110,6 +110,9 @@ class LinearModel:
             self.frequencies_hz, self.frf = self.frequency_response()
         #: (drive, absolute response) of the identification, when the model was identified (kept by save/load)
         self.data = None
+        #: (drive, absolute response) of the white level pilot when the identification used another excitation
+        #: (:func:`~dfid_fmi.identify.auto.model_for_target`: a drive-shaped one); kept by save/load
+        self.pilot_data = None
 
     # ------------------------------------------------------------------ basics
 
@@ -231,6 +234,8 @@ class LinearModel:
             arrays["learning_curve_db"] = self.learning_curve_db
         if self.data is not None:        # the identification record: laws that refit on it need it after a resume
             arrays["data_drive"], arrays["data_response"] = (np.asarray(a, dtype=np.float64) for a in self.data)
+        if self.pilot_data is not None:
+            arrays["pilot_drive"], arrays["pilot_response"] = (np.asarray(a, dtype=np.float64) for a in self.pilot_data)
         meta = {"format": "dfid-fmi LinearModel 1", "step_size": self.step_size, "inputs": list(self.inputs),
                 "outputs": list(self.outputs), "method": self.method, "quality": self.quality, "info": self.info}
         from ..files import atomic_write
@@ -260,4 +265,6 @@ class LinearModel:
                     learning_curve_db=arrays.get("learning_curve_db"), quality=meta["quality"], info=meta["info"])
         if "data_drive" in arrays and "data_response" in arrays:
             model.data = (arrays["data_drive"], arrays["data_response"])
+        if "pilot_drive" in arrays and "pilot_response" in arrays:
+            model.pilot_data = (arrays["pilot_drive"], arrays["pilot_response"])
         return model

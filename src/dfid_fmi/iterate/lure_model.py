@@ -160,13 +160,16 @@ class LureModelIteration(UpdateLaw):
     @classmethod
     def from_options(cls, options, *, rig=None, model=None):
         """Settings plus the identification record ``model`` keeps (``model.data``: identified models keep it, in
-        memory and in their ``.npz`` file). A model without one gets no model stage: the record is not played
-        again, which would cost a rig its identification time."""
+        memory and in their ``.npz`` file), and the white level pilot's when the identification used a drive-shaped
+        excitation (``model.pilot_data``: the two records cover the target's regime and a broad one). A model
+        without one gets no model stage: the record is not played again, which would cost a rig its
+        identification time."""
         settings, objects = cls.split_objects(options)
         cls.check_options(settings)
         data = getattr(model, "data", None) if model is not None else None
         if "id_data" not in objects and "lure" not in objects and data is not None:
-            objects["id_data"] = [data]
+            pilot = getattr(model, "pilot_data", None)
+            objects["id_data"] = [data] + ([pilot] if pilot is not None else [])
         return cls(**settings, **objects)
 
     def _no_model_stage(self, model, target):
