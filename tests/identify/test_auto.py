@@ -153,7 +153,8 @@ def test_a_white_pilot_with_low_coherence_brings_an_excitation_shaped_like_the_n
         p = np.abs(np.fft.rfft(u[:, 0])) ** 2
         return p[np.fft.rfftfreq(u.shape[0], h) > 20.0].sum() / p.sum()
 
-    # measured: 0.2 % of the shaped excitation's energy above 20 Hz, 45 % of the white pilot's (coherence 0.58)
+    # measured: 0.2 % of the shaped excitation's energy above 20 Hz, 45 % of the white pilot's (coherence 0.69 of the
+    # linearization's)
     assert high_share(model.data[0]) < 0.1 * high_share(model.pilot_data[0])
     assert model.pilot_data[0].shape[0] == model.pilot_data[1].shape[0]
     law = make_law("lure-model", rig=rig.rig, model=model)

@@ -61,7 +61,9 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
       the budget); else the pilot is the validation record, at no extra rig time; lowered by halves if the
       rig fails;
     * spectrum: white in the band, unless (one input, one output) the pilot's coherence weighted by the
-      target's spectrum is below :data:`COHERENCE_GATE`: the output is then mostly not linear in white
+      target's spectrum, divided by the same estimate on the linearization's response to the pilot (the
+      Welch segments of a short pilot are shorter than a slow plant's memory, which biases it low), is
+      below :data:`COHERENCE_GATE`: the output is then mostly not linear in white
       noise at this level (a damper that rectifies high-frequency motion into a slow drift), and the
       excitation and its validation are noise with the spectrum of the drive the target needs, estimated
       through the pilot's H1 (said; the pilot's record is kept as ``model.pilot_data``, the excitation
@@ -131,7 +133,11 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
             play_rig = _Replay(rig, pilot, response)
         if m_n == 1 and len(rig.outputs) == 1:
             dev_t = target[:, 0] - target[:, 0].mean()
-            coh = _weighted_coherence(pilot[:on, 0], response[:on, 0] - at_rest[:on, 0], dev_t, h)
+            # the estimate is biased low when the Welch segments are shorter than the plant's memory: the same
+            # estimate on the linearization's response to the pilot measures that bias, and is divided out
+            raw = _weighted_coherence(pilot[:on, 0], response[:on, 0] - at_rest[:on, 0], dev_t, h)
+            lin = _weighted_coherence(pilot[:on, 0], pulse.predict(pilot, deviation=True)[:on, 0], dev_t, h)
+            coh = raw / lin if lin > 0 else raw
             if coh < COHERENCE_GATE:
                 spent = probe_s + pilot.shape[0] * h * (1 if rest is not None else 2)
                 if not given:
@@ -140,8 +146,8 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
                 shape, d_rms = _drive_shape(pilot[:on, 0], response[:on, 0] - at_rest[:on, 0], dev_t, h, band)
                 excitation, fresh = (_shaped(shape, d_rms, band, t_s, h, q, seed_) for t_s, seed_ in
                                      ((duration_s, seed), (duration_s / 4, seed + 1)))
-                print(f"identify: the white pilot's coherence, weighted by the target's spectrum, is {coh:.2f} "
-                      f"(below {COHERENCE_GATE:g}: a linear model from white noise would predict the rig to about "
+                print(f"identify: the white pilot's coherence, weighted by the target's spectrum, is {raw:.2f}, "
+                      f"{coh:.2f} of the linearization's {lin:.2f} (below {COHERENCE_GATE:g}: a linear model from white noise would predict the rig to about "
                       f"{10 * np.log10(max(1 - coh, 1e-12)):.0f} dB): identifying instead with {duration_s:.3g} s of "
                       f"noise shaped like the drive the target needs (its estimate from the pilot: rms "
                       f"{d_rms:.4g} {rig.inputs[0]})", file=sys.stderr, flush=True)
