@@ -147,8 +147,9 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
                 excitation, fresh = (_shaped(shape, d_rms, band, t_s, h, q, seed_) for t_s, seed_ in
                                      ((duration_s, seed), (duration_s / 4, seed + 1)))
                 print(f"identify: the white pilot's coherence, weighted by the target's spectrum, is {raw:.2f}, "
-                      f"{coh:.2f} of the linearization's {lin:.2f} (below {COHERENCE_GATE:g}: a linear model from white noise would predict the rig to about "
-                      f"{10 * np.log10(max(1 - coh, 1e-12)):.0f} dB): identifying instead with {duration_s:.3g} s of "
+                      f"{coh:.2f} of the linearization's {lin:.2f} (below {COHERENCE_GATE:g}: a linear model from "
+                      f"white noise would predict the rig to about {10 * np.log10(max(1 - coh, 1e-12)):.0f} dB): "
+                      f"identifying instead with {duration_s:.3g} s of "
                       f"noise shaped like the drive the target needs (its estimate from the pilot: rms "
                       f"{d_rms:.4g} {rig.inputs[0]})", file=sys.stderr, flush=True)
                 model = identify(rig, method, excitation=excitation, fresh_excitation=fresh, n_taps=q,
