@@ -25,10 +25,11 @@ the free run chatters around zero velocity instead of sticking. With one channel
 implicit by default (``rate="implicit"``): the force over a sample depends on the mean rate over that
 sample, ``(y(t) - y(t-1))/h``, and every step solves its scalar equation for ``y(t)`` (Newton, safeguarded
 by bisection: a backward-Euler treatment of the rate terms, the position terms staying one sample back).
-Measured on the zoo's friction carriage (broadband, 20 s target, fitted on the identification record and a
-record at 0.8 times the target's drive, judged on the target's drive): −33.3 dB implicit, −22.0 dB
-explicit, −7.9 dB for the linear model; with the basis of before (no tanh narrower than 0.1) −21.1 and
-−20.9 dB. ``rate="auto"`` fits both and keeps the better free run.
+Measured on the zoo's friction carriage (broadband, 10 s target, fitted on the identification record,
+judged on the target's own drive): −41.6 dB implicit, −27.5 dB explicit, −12.5 dB for the linear model;
+before the level pilot (an identification at 4 times the target's level, 20 s target, plus a record at 0.8
+times the target's drive) −33.3 and −22.0 dB, and with the basis of before (no tanh narrower than 0.1)
+−21.1 and −20.9 dB. ``rate="auto"`` fits both and keeps the better free run.
 
 A filled-rubber mount or any article with rate-independent loss has forces that depend on the
 motion's history, not on the current state: hysteresis, which no static function describes. With
@@ -69,6 +70,7 @@ from scipy import signal
 
 from ..errors import DfidConfigError
 from .fir import _ls_fir_mimo, ls_fir_records
+from .model import fir_filter
 
 __all__ = ["LureModel", "MimoLureModel", "fit_lure", "BASIS", "HYSTERESIS_WIDTHS"]
 
@@ -161,17 +163,16 @@ def _implicit_step(b, y_prev, guess, g0, theta, kinds, params, signals, scale, t
         return guess, s
     step = max(abs(r), tol)
     lo = hi = guess
-    r_lo = r_hi = r
+    r_lo = r
     found = False
     for _ in range(80):                       # bracket: step out on both sides, doubling
         lo -= step
         hi += step
         r_lo = _rate_residual(lo, b, y_prev, g0, theta, kinds, params, signals, scale)[0]
-        r_hi = _rate_residual(hi, b, y_prev, g0, theta, kinds, params, signals, scale)[0]
         if r_lo * r < 0:
-            hi, r_hi, found = guess, r, True
+            hi, found = guess, True
             break
-        if r_hi * r < 0:
+        if _rate_residual(hi, b, y_prev, g0, theta, kinds, params, signals, scale)[0] * r < 0:
             lo, r_lo, found = guess, r, True
             break
         step *= 2.0
@@ -185,7 +186,7 @@ def _implicit_step(b, y_prev, guess, g0, theta, kinds, params, signals, scale, t
         if (r < 0) == (r_lo < 0):
             lo, r_lo = x, r
         else:
-            hi, r_hi = x, r
+            hi = x
         x_new = x - r / d if d != 0.0 else 0.5 * (lo + hi)
         x = x_new if lo < x_new < hi else 0.5 * (lo + hi)
     return x, _rate_residual(x, b, y_prev, g0, theta, kinds, params, signals, scale)[2]
@@ -373,17 +374,6 @@ def _free_run_mimo(lin, g, theta, kinds, params, chans, signals, scales, h, limi
     return y
 
 
-def _fir_bank(x, g):
-    """Σ_i g[:, p, i] * x[:, i] for every output p: (K, M) through (Q, P, M) -> (K, P), from rest."""
-    k = x.shape[0]
-    out = np.zeros((k, g.shape[1]))
-    for p in range(g.shape[1]):
-        for i in range(g.shape[2]):
-            if np.any(x[:, i]):
-                out[:, p] += signal.fftconvolve(x[:, i], g[:, p, i])[:k]
-    return out
-
-
 @dataclass
 class MimoLureModel:
     """A fitted Lur'e model with several channels, one-path (see the module docstring).
@@ -445,7 +435,7 @@ class MimoLureModel:
         """Free-run response (K, P) to ``drive`` (K, M) from rest; NaN from where it diverges (beyond 1e3 times
         the fit records' RMS on a channel)."""
         u = np.asarray(drive, dtype=np.float64)
-        lin = np.ascontiguousarray(_fir_bank(u, self.g_u))
+        lin = np.ascontiguousarray(fir_filter(self.g_u, u))
         y = _free_run_mimo(lin, np.ascontiguousarray(self.g_u), np.ascontiguousarray(self.theta), self._kinds,
                            self._params, self._chans, self._signals, self._scales, self.step_size, 1e3 * self.y_scale)
         return y if deviation else y + self.operating_point
@@ -499,7 +489,7 @@ def _fit_mimo(records, n_taps, step_size, operating_point, g0, n_alt, ridge):
                     block[p * k:(p + 1) * k, i * n_feat:(i + 1) * n_feat] = \
                         signal.fftconvolve(f, g_u[:, p, i][:, None], axes=0)[:k]
             blocks.append(block)
-            rhs.append((y - _fir_bank(u, g_u)).T.reshape(-1))
+            rhs.append((y - fir_filter(g_u, u)).T.reshape(-1))
         a_mat, b = np.vstack(blocks), np.concatenate(rhs)
         col = np.sqrt(np.mean(a_mat ** 2, axis=0))
         col[col == 0] = 1.0
