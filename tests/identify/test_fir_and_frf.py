@@ -51,6 +51,37 @@ def test_ls_fir_stays_sane_outside_a_narrow_band(linear_rig, true_taps):
     assert _rel(ls_fir(u, y, n_taps=Q, ridge=1e-10)[:, 0, 0], true_taps) > 1.0  # why the ridge is there
 
 
+def _lagged(u, n_taps):
+    """The regression matrix [u_a[k - q]] (K, M·Q) of a FIR bank, written out."""
+    k = u.shape[0]
+    return np.column_stack([np.concatenate([np.zeros(q), u[:k - q, a]]) for a in range(u.shape[1])
+                            for q in range(n_taps)])
+
+
+@pytest.mark.parametrize("ridge", [1e-4, 1e-12])
+def test_several_inputs_solve_the_written_out_least_squares(ridge):
+    """ls_fir's block Levinson solve against the normal equations of the written-out regression; at ridge 1e-12
+    on nearly collinear inputs the recursion alone leaves a residual of ~1e4, the Cholesky fallback ~1e-4."""
+    from scipy import signal
+
+    rng = np.random.default_rng(5)
+    n_taps, k = 120, 6000
+    u = signal.lfilter([1.0], [1.0, -0.9], rng.normal(size=(k, 3)), axis=0)
+    u[:, 1] = u[:, 0] + (1e-6 if ridge < 1e-8 else 0.7) * u[:, 1]
+    u[-n_taps:] = 0.0                                   # a silent tail: the correlations are the exact normal matrix
+    y = rng.normal(size=(k, 2))
+    phi = _lagged(u, n_taps)
+    normal = phi.T @ phi + ridge * np.mean(np.sum(u ** 2, axis=0)) * np.eye(phi.shape[1])
+    taps = ls_fir(u, y, n_taps=n_taps, ridge=ridge)
+    assert taps.shape == (n_taps, 2, 3)
+    w = np.transpose(taps, (2, 0, 1)).reshape(-1, 2)               # (M·Q, P), the regression's column order
+    residual = np.linalg.norm(normal @ w - phi.T @ y) / np.linalg.norm(phi.T @ y)
+    if ridge >= 1e-8:
+        assert residual < 1e-10 and _rel(w, np.linalg.solve(normal, phi.T @ y)) < 1e-10, residual
+    else:
+        assert residual < 1e-2, residual
+
+
 def test_lms_fir_recovers_known_fir(wideband, true_taps):
     u, y = wideband
     taps, curve = lms_fir(u, y, n_taps=Q, epochs=15)

@@ -221,7 +221,8 @@ def ls_fir(u, y, n_taps: int = 1000, ridge: float = 1e-4):
     Returns
     -------
     taps : ndarray, shape (Q, P, M)
-        Also for one input (M = 1). M > 1: block-Toeplitz normal equations solved densely.
+        Also for one input (M = 1). M > 1: the block-Toeplitz normal equations solved by the block Levinson
+        recursion (Cholesky when its residual is poor).
     """
     u, y, n_taps = _check(u, y, n_taps)
     if u.shape[1] > 1:
@@ -284,28 +285,118 @@ def _xcorr(a, b, n_lags):
 
 
 def _ls_fir_mimo(u, y, n_taps, ridge):
-    """Block-Toeplitz normal equations of the P x M FIR bank, solved densely (M·Q unknowns)."""
+    """Block-Toeplitz normal equations of the P x M FIR bank (M·Q unknowns), solved by the block Levinson
+    recursion (:func:`_solve_block_toeplitz`), densely by Cholesky when the recursion breaks down."""
     n, m_n = u.shape
     q = n_taps
-    big = np.zeros((m_n * q, m_n * q))
-    lags = np.arange(q)
-    diff = lags[:, None] - lags[None, :]           # i - j
+    # c[d][a, b] = Σ_k u_a[k + d] u_b[k]: the normal matrix's block (i, j) is c[j - i] (c[i - j].T below)
+    c = np.empty((q, m_n, m_n))
     for a in range(m_n):
         for b in range(a, m_n):
-            r_pos = _xcorr(u[:, a], u[:, b], q)     # Σ u_a[k+l] u_b[k]
-            r_neg = _xcorr(u[:, b], u[:, a], q)     # Σ u_b[k+l] u_a[k]
-            # R[a, b][i, j] = Σ_k u_a[k - i] u_b[k - j] = r_ab(j - i)
-            block = np.where(diff <= 0, r_pos[np.abs(diff)], r_neg[np.abs(diff)])
-            big[a * q:(a + 1) * q, b * q:(b + 1) * q] = block
+            c[:, a, b] = _xcorr(u[:, a], u[:, b], q)
             if a != b:
-                big[b * q:(b + 1) * q, a * q:(a + 1) * q] = block.T
-    big[np.diag_indices_from(big)] += ridge * np.mean(np.diag(big))
-    rhs = np.zeros((m_n * q, y.shape[1]))
+                c[:, b, a] = _xcorr(u[:, b], u[:, a], q)
+    c[0][np.diag_indices(m_n)] += ridge * np.mean(np.diag(c[0]))
+    rhs = np.empty((q, m_n, y.shape[1]))
     for a in range(m_n):
         for p in range(y.shape[1]):
-            rhs[a * q:(a + 1) * q, p] = _xcorr(y[:, p], u[:, a], q)   # Σ y[k] u_a[k - i]
-    sol = linalg.solve(big, rhs, assume_a="pos")
-    return np.transpose(sol.reshape(m_n, q, y.shape[1]), (1, 2, 0))  # (Q, P, M)
+            rhs[:, a, p] = _xcorr(y[:, p], u[:, a], q)   # Σ y[k] u_a[k - i]
+    sol = _solve_block_toeplitz(c, rhs)
+    if sol is None or _residual(c, sol, rhs) > _LEVINSON_RESIDUAL:
+        sol = _solve_block_toeplitz_dense(c, rhs)
+    return np.transpose(sol, (0, 2, 1))                   # (Q, P, M)
+
+
+#: relative residual of the block Levinson solution above which the normal equations are solved by Cholesky
+#: instead: the recursion's error grows faster with the condition number than Cholesky's (measured on a
+#: 3-input, 400-tap system: 1e-11 against 1e-12 at condition 3e4, 1e-6 against 2e-8 at 3e8, useless at 2e12)
+_LEVINSON_RESIDUAL = 1e-8
+
+
+def _block_toeplitz_times(c, x):
+    """``T x`` for the block-Toeplitz ``T[i, j] = c[j − i]`` (``c[−d] = c[d].T``) by FFT: c (Q, M, M),
+    x (Q, M, P)."""
+    q = c.shape[0]
+    ahead = signal.fftconvolve(x[::-1, None, :, :], c[:, :, :, None], axes=0)[:q][::-1]   # Σ_{d≥0} c[d] x[i+d]
+    lower = np.transpose(c, (0, 2, 1)).copy()
+    lower[0] = 0.0
+    behind = signal.fftconvolve(x[:, None, :, :], lower[:, :, :, None], axes=0)[:q]        # Σ_{d≥1} c[d].T x[i-d]
+    return (ahead + behind).sum(axis=2)
+
+
+def _residual(c, x, rhs) -> float:
+    """Relative residual ``|T x − rhs| / |rhs|`` of a block-Toeplitz solve."""
+    scale = np.linalg.norm(rhs)
+    return float(np.linalg.norm(_block_toeplitz_times(c, x) - rhs) / scale) if scale > 0 else 0.0
+
+
+def _solve_block_toeplitz(c, rhs):
+    """Solve ``Σ_j T[i, j] x[j] = rhs[i]`` (i, j < Q) for the block-Toeplitz ``T[i, j] = c[j − i]``,
+    ``c[−d] = c[d].T`` (symmetric positive definite), by the block Levinson recursion in O(Q² M³).
+
+    Parameters
+    ----------
+    c : ndarray (Q, M, M)
+        Blocks at lags 0 .. Q−1.
+    rhs : ndarray (Q, M, P)
+
+    Returns
+    -------
+    ndarray (Q, M, P), or None when the recursion meets a singular step or leaves the finite numbers
+    (the caller then solves densely).
+
+    Notes
+    -----
+    The multichannel recursion of Whittle (1963) and Wiggins & Robinson (1965): with ``f`` and ``b`` the
+    solutions of ``T_n f = [I, 0, ..., 0]`` and ``T_n b = [0, ..., 0, I]`` (``T_n`` the leading n x n
+    blocks), each order n → n+1 combines ``[f; 0]`` and ``[0; b]`` so that the new row (for ``f``) and the
+    new column (for ``b``) vanish, and the solution gains ``b_{n+1} (rhs[n] − ε)``.
+    """
+    q, m, _ = c.shape
+    n_rhs = rhs.shape[2]
+    # the blocks as rows (M, Q·M): c[j - n] for j = 0 .. n-1 is back[:, (q-1-n)·M : (q-1)·M] (c[-d] = c[d].T),
+    # c[i + 1] for i = 0 .. n-1 is ahead[:, M : (n+1)·M]
+    back = np.ascontiguousarray(np.transpose(c, (0, 2, 1))[::-1].transpose(1, 0, 2).reshape(m, q * m))
+    ahead = np.ascontiguousarray(c.transpose(1, 0, 2).reshape(m, q * m))
+    eye = np.eye(m)
+    f, b = np.zeros((q * m, m)), np.zeros((q * m, m))          # (Q·M, M): block j in rows j·M .. (j+1)·M
+    f_new, b_new = np.zeros_like(f), np.zeros_like(b)
+    x = np.zeros((q * m, n_rhs))
+    rhs = rhs.reshape(q * m, n_rhs)
+    try:
+        c0_inv = np.linalg.solve(c[0], eye)
+        f[:m] = b[:m] = c0_inv
+        x[:m] = c0_inv @ rhs[:m]
+        for n in range(1, q):
+            nm, row = n * m, back[:, (q - 1 - n) * m:(q - 1) * m]
+            eps_f = row @ f[:nm]                                    # the new row of T [f; 0]
+            eps_b = ahead[:, m:nm + m] @ b[:nm]                     # the first row of T [0; b]
+            eps_x = row @ x[:nm]
+            alpha = np.linalg.solve(eye - eps_b @ eps_f, eye)
+            delta = np.linalg.solve(eye - eps_f @ eps_b, eye)
+            np.matmul(f[:nm], alpha, out=f_new[:nm])
+            f_new[nm:nm + m] = 0.0
+            f_new[m:nm + m] -= b[:nm] @ (eps_f @ alpha)
+            np.matmul(f[:nm], -eps_b @ delta, out=b_new[:nm])
+            b_new[nm:nm + m] = 0.0
+            b_new[m:nm + m] += b[:nm] @ delta
+            f, f_new, b, b_new = f_new, f, b_new, b
+            x[:nm + m] += b[:nm + m] @ (rhs[nm:nm + m] - eps_x)
+    except np.linalg.LinAlgError:
+        return None
+    return x.reshape(q, m, n_rhs) if np.all(np.isfinite(x)) else None
+
+
+def _solve_block_toeplitz_dense(c, rhs):
+    """:func:`_solve_block_toeplitz` by building T (QM x QM) and a Cholesky solve."""
+    q, m, _ = c.shape
+    lags = np.arange(q)
+    diff = lags[None, :] - lags[:, None]                   # j - i
+    blocks = np.where((diff >= 0)[:, :, None, None], c[np.abs(diff)],
+                      np.transpose(c, (0, 2, 1))[np.abs(diff)])    # (Q, Q, M, M): T[i, j]
+    big = np.transpose(blocks, (0, 2, 1, 3)).reshape(q * m, q * m)
+    sol = linalg.solve(big, rhs.reshape(q * m, -1), assume_a="pos")
+    return sol.reshape(q, m, -1)
 
 
 def fit_nee_db(taps, u, y) -> float:

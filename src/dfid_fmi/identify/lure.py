@@ -66,7 +66,7 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
-from scipy import signal
+from scipy import fft as sp_fft, signal
 
 from ..errors import DfidConfigError
 from .fir import _ls_fir_mimo, ls_fir_records
@@ -478,25 +478,30 @@ def _fit_mimo(records, n_taps, step_size, operating_point, g0, n_alt, ridge):
     if g_u is None:
         g_u = fir_fit([np.zeros_like(u) for u, _ in recs])
     theta = np.zeros((n_in, n_feat))
+    # the features do not change between alternations: their spectra are taken once per record
+    nffts = [sp_fft.next_fast_len(y.shape[0] + n_taps - 1, True) for _, y in recs]
+    spectra = [sp_fft.rfft(f, n, axis=0) for f, n in zip(feats, nffts)]
+    n_rows = n_out * sum(y.shape[0] for _, y in recs)
     for a in range(n_alt + 1):
-        # θ given the FIRs: y - G u = -Σ_i G[:, :, i] * (F_i), F_i = φ θ_i
-        blocks, rhs = [], []
-        for (u, y), f in zip(recs, feats):
+        # θ given the FIRs: y - G u = -Σ_i G[:, :, i] * (F_i), F_i = φ θ_i; the normal equations are summed over
+        # the records and outputs (one output's rows at a time: the whole regression would be K·P x M·n_feat)
+        normal, rhs = np.zeros((n_in * n_feat, n_in * n_feat)), np.zeros(n_in * n_feat)
+        for (u, y), spec, n_fft in zip(recs, spectra, nffts):
             k = y.shape[0]
-            block = np.zeros((k * n_out, n_in * n_feat))
+            g_spec = sp_fft.rfft(g_u, n_fft, axis=0)                       # (n_fft/2+1, P, M)
+            residual = y - fir_filter(g_u, u)
+            rows = np.empty((k, n_in * n_feat))
             for p in range(n_out):
                 for i in range(n_in):
-                    block[p * k:(p + 1) * k, i * n_feat:(i + 1) * n_feat] = \
-                        signal.fftconvolve(f, g_u[:, p, i][:, None], axes=0)[:k]
-            blocks.append(block)
-            rhs.append((y - fir_filter(g_u, u)).T.reshape(-1))
-        a_mat, b = np.vstack(blocks), np.concatenate(rhs)
-        col = np.sqrt(np.mean(a_mat ** 2, axis=0))
+                    rows[:, i * n_feat:(i + 1) * n_feat] = sp_fft.irfft(spec * g_spec[:, p, i, None], n_fft,
+                                                                        axis=0)[:k]
+                normal += rows.T @ rows
+                rhs += rows.T @ residual[:, p]
+        col = np.sqrt(np.diag(normal) / n_rows)
         col[col == 0] = 1.0
-        an = a_mat / col
-        normal = an.T @ an
+        normal /= np.outer(col, col)
         normal[np.diag_indices_from(normal)] += ridge * np.trace(normal) / normal.shape[0] + 1e-300
-        theta = (-np.linalg.solve(normal, an.T @ b) / col).reshape(n_in, n_feat)
+        theta = (-np.linalg.solve(normal, rhs / col) / col).reshape(n_in, n_feat)
         if a < n_alt:
             g_u = fir_fit([f @ theta.T for f in feats])
     model.g_u, model.theta = g_u, theta
@@ -543,9 +548,13 @@ def _fit_one(recs, n_taps, step_size, operating_point, g0, two_path, n_alt, ridg
 
     g_f = g_u.copy()
     theta = model.theta
+    # the features do not change between alternations: their spectra are taken once
+    nffts = [sp_fft.next_fast_len(f.shape[0] + n_taps - 1, True) for f in feats]
+    spectra = [sp_fft.rfft(f, n, axis=0) for f, n in zip(feats, nffts)]
     for _ in range(n_alt):
         # θ given the FIRs: y - G_u u = -(G_f φ) θ
-        a = np.vstack([signal.fftconvolve(f, g_f[:, None], axes=0)[:f.shape[0]] for f in feats])
+        a = np.vstack([sp_fft.irfft(spec * sp_fft.rfft(g_f, n)[:, None], n, axis=0)[:f.shape[0]]
+                       for f, spec, n in zip(feats, spectra, nffts)])
         b = np.concatenate([y - conv(u, g_u) for u, y in recs])
         col = np.sqrt(np.mean(a ** 2, axis=0))
         col[col == 0] = 1.0
