@@ -135,7 +135,7 @@ def test_bad_options_name_the_option(option, value):
 
 
 def test_without_a_model_stage_it_is_adaptive_frf_and_says_why(linear_rig, model, target):
-    """A dense Lur'e FIR solve too large, no identification record, a record longer than max_samples: the secant
+    """A Lur'e FIR bank beyond MAX_MIMO_UNKNOWNS, no identification record, a record longer than max_samples: the secant
     stage alone."""
     from dfid_fmi.iterate.lure_model import MAX_MIMO_UNKNOWNS
 

@@ -54,10 +54,11 @@ structure is one-path, ``y = G_u * (u - F)``: ``G_u`` the P x M FIR bank, and ea
 ``F_i = Σ_n θ_in φ_n`` a sum of the basis functions of *every* output's deviation and rate (forces
 that act where the actuators push, and depend on the article's motion anywhere: corner springs
 and dampers of a body on several actuators). Its FIR step is the block-Toeplitz least squares of
-:func:`~dfid_fmi.identify.fir.ls_fir` on the records joined by silent gaps; that solve is dense
-(M·Q unknowns), so it takes ``n_alt=8`` alternations, not 12: measured on the zoo's coupled 2x2
-plant, paper-like target, the free run of the identification record fits to −34.4 dB after 4,
-−43.8 after 8 (2.3 s each), against −11.4 dB for the linear model.
+:func:`~dfid_fmi.identify.fir.ls_fir` on the records joined by silent gaps (M·Q unknowns, solved by
+the block Levinson recursion). It takes ``n_alt=8`` alternations, not 12, chosen when that solve was
+dense and cost 2.3 s: measured on the zoo's coupled 2x2 plant, paper-like target, the free run of the
+identification record fits to −34.4 dB after 4, −43.8 after 8, against −11.4 dB for the linear model.
+The whole fit of that record now takes 5.7 s (26.9 s with the dense solve, the same fit to 0.0001 dB).
 """
 
 from __future__ import annotations
@@ -606,7 +607,7 @@ def fit_lure(records, n_taps: int, step_size: float, operating_point=0.0, *, g0=
         Several channels: one-path (``"auto"`` is one-path; ``"two-path"`` is refused).
     n_alt : int, optional
         Alternations of the least-squares fit (default 12 for one channel: on the zoo, 4 left the
-        asym-damper's free run divergent; 8 for several, whose FIR solve is dense: see the module docstring).
+        asym-damper's free run divergent; 8 for several: see the module docstring).
     ridge : float
         Tikhonov regularization of θ, relative to the mean diagonal of its normal equations.
     hysteresis : {"auto", True, False}

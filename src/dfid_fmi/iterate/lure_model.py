@@ -32,14 +32,14 @@ linear one by the margin and the law *is* adaptive-frf, test for test. So it is 
 model stage: a model without its identification record (identified models keep it, also in their
 ``.npz`` file, so a resumed run has it), records longer than ``max_samples``, a linear model that
 already predicts fresh data to ``linear_ok_db``, or, with several channels, a FIR bank of more than
-:data:`MAX_MIMO_UNKNOWNS` (inputs x taps: the Lur'e fit's dense least squares); ``describe()["model_stage"]``
+:data:`MAX_MIMO_UNKNOWNS` (inputs x taps: beyond the sizes the Lur'e fit is measured at); ``describe()["model_stage"]``
 says which. With several channels the model is a :class:`~dfid_fmi.identify.lure.MimoLureModel` (one-path).
 
 Measured on the zoo (``benchmarks/bench_zoo.py``, tests to −40 dB against adaptive-frf's):
 asym-damper 2/1 (6/4), bump-stop paper-like 2 (4), coupled-2x2 1/2 (2/7), friction broadband 6 (11),
 the pad quarter car paper-like 3 (6; 4 before a refit that diverged kept the previous model); friction paper-like 12 (11); every other cell the same. Each
 model-stage test costs seconds of computing on a 20 s record with one channel (the free run is O(K·Q):
-K rows, Q taps), about 25 s on the 2x2 beam (the FIR bank's dense fit: 8 alternations of 2.3 s).
+K rows, Q taps), 3–7 s on the 2x2 beam (8 alternations, each a block Levinson FIR solve and a θ solve).
 """
 
 from __future__ import annotations
@@ -53,8 +53,10 @@ from .base import UpdateLaw, check_step
 
 __all__ = ["LureModelIteration"]
 
-#: no model stage with several channels when the Lur'e fit's FIR bank has more unknowns (inputs x taps) than this:
-#: its least-squares solve is dense (8000 unknowns: a 510 MB matrix; measured 2.3 s per alternation for 2 x 2911)
+#: no model stage with several channels when the Lur'e fit's FIR bank has more unknowns (inputs x taps) than this.
+#: Set when its least squares was solved densely (8000 unknowns: a 510 MB matrix); the block Levinson solve has
+#: lifted that cost (2 x 3290 taps: 0.5 s instead of 4.3), but the model stage is measured only up to the zoo's
+#: 2 x 3290 and the full car's 4 inputs, and the θ step grows as records x (inputs x outputs)², so the bound stays
 MAX_MIMO_UNKNOWNS = 8000
 
 
@@ -177,7 +179,7 @@ class LureModelIteration(UpdateLaw):
         unknowns = model.n_taps * model.taps.shape[2]
         if model.taps.shape[1:] != (1, 1) and self.lure is None and unknowns > MAX_MIMO_UNKNOWNS:
             return (f"the Lur'e model's FIR solve with {model.taps.shape[2]} inputs x {model.n_taps} taps = {unknowns} "
-                    f"unknowns is dense (more than {MAX_MIMO_UNKNOWNS})")
+                    f"unknowns is more than the {MAX_MIMO_UNKNOWNS} the model stage is bounded to")
         if self.linear_good:
             return (f"the linear model predicts fresh data to {model.quality['fresh']:.1f} dB "
                     f"(linear_ok_db = {self.linear_ok_db:g})")
