@@ -442,6 +442,13 @@ class MimoLureModel:
         return y if deviation else y + self.operating_point
 
 
+def _feature_spectra(feats, n_taps):
+    """FFT lengths and spectra of each record's features (K, n) for their convolutions with FIRs of ``n_taps``
+    (taken once per fit: the features do not change between alternations)."""
+    nffts = [sp_fft.next_fast_len(f.shape[0] + n_taps - 1, True) for f in feats]
+    return nffts, [sp_fft.rfft(f, n, axis=0) for f, n in zip(feats, nffts)]
+
+
 def _fit_mimo(records, n_taps, step_size, operating_point, g0, n_alt, ridge):
     recs = []
     for i, (u, y) in enumerate(records):
@@ -479,9 +486,7 @@ def _fit_mimo(records, n_taps, step_size, operating_point, g0, n_alt, ridge):
     if g_u is None:
         g_u = fir_fit([np.zeros_like(u) for u, _ in recs])
     theta = np.zeros((n_in, n_feat))
-    # the features do not change between alternations: their spectra are taken once per record
-    nffts = [sp_fft.next_fast_len(y.shape[0] + n_taps - 1, True) for _, y in recs]
-    spectra = [sp_fft.rfft(f, n, axis=0) for f, n in zip(feats, nffts)]
+    nffts, spectra = _feature_spectra(feats, n_taps)
     n_rows = n_out * sum(y.shape[0] for _, y in recs)
     for a in range(n_alt + 1):
         # θ given the FIRs: y - G u = -Σ_i G[:, :, i] * (F_i), F_i = φ θ_i; the normal equations are summed over
@@ -549,9 +554,7 @@ def _fit_one(recs, n_taps, step_size, operating_point, g0, two_path, n_alt, ridg
 
     g_f = g_u.copy()
     theta = model.theta
-    # the features do not change between alternations: their spectra are taken once
-    nffts = [sp_fft.next_fast_len(f.shape[0] + n_taps - 1, True) for f in feats]
-    spectra = [sp_fft.rfft(f, n, axis=0) for f, n in zip(feats, nffts)]
+    nffts, spectra = _feature_spectra(feats, n_taps)
     for _ in range(n_alt):
         # θ given the FIRs: y - G_u u = -(G_f φ) θ
         a = np.vstack([sp_fft.irfft(spec * sp_fft.rfft(g_f, n)[:, None], n, axis=0)[:f.shape[0]]
