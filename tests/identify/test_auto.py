@@ -162,3 +162,27 @@ def test_a_white_pilot_with_low_coherence_brings_an_excitation_shaped_like_the_n
     model.save(tmp_path / "m.npz")
     again = LinearModel.load(tmp_path / "m.npz")
     assert all(np.array_equal(a, b) for a, b in zip(again.pilot_data, model.pilot_data))
+
+
+def test_a_shaped_excitation_that_makes_the_rig_fail_is_retried_at_half_the_level(capsys):
+    """As the white one is: the pad quarter car's drive-shaped excitation (the longest drive it is played, 24 450
+    rows) fails on its first play; the identification plays it again at half the level, and says so."""
+    from dfid_fmi.errors import StepError
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    class FailsOnTheFirstLongDrive(_Counting):
+        failed = None
+
+        def play(self, drive):
+            if self.failed is None and np.shape(drive)[0] > 20_000:
+                self.failed = np.array(drive)
+                raise StepError("the actuator tripped", step=100, time=100 * self.step_size, status="error")
+            return super().play(drive)
+
+    rig = FailsOnTheFirstLongDrive(zoo_rig("quarter-car-pad"))
+    target = zoo_targets("quarter-car-pad", duration_s=20.0)["broadband"]
+    model = model_for_target(rig, target, progress=True)
+    auto = model.info["auto"]
+    assert auto["excitation"] == "drive-shaped" and auto["retries"] == 1, auto
+    assert rig.failed is not None and np.array_equal(model.data[0], 0.5 * rig.failed)
+    assert "retrying at half the level" in capsys.readouterr().err

@@ -58,8 +58,8 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
       whose response RMS is off by more than :data:`LEVEL_TOLERANCE` (the linearization at rest misjudges
       the gain at the target's level: a friction that sticks for small pulses) is scaled by the ratio, and
       said (the validation is then played again at the new level, the excitation shortened to stay within
-      the budget); else the pilot is the validation record, at no extra rig time; lowered by halves if the
-      rig fails;
+      the budget); else the pilot is the validation record, at no extra rig time; the excitation (white or
+      shaped) and its validation lowered by halves if the rig fails on them, up to ``max_retries`` plays;
     * spectrum: white in the band, unless (one input, one output) the pilot's coherence weighted by the
       target's spectrum, divided by the same estimate on the linearization's response to the pilot (the
       Welch segments of a short pilot are shorter than a slow plant's memory, which biases it low), is
@@ -107,7 +107,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     # level stays (no rig time added); when the level is scaled the validation is played again at the new level,
     # and the excitation is shortened to stay within the budget
     pilot = _noise_maker(rig, _rms_per_input(rms, m_n), band, duration_s / 4, q, None)(seed + 1)
-    play_rig, pilot_ratio, coh = rig, None, None
+    play_rig, pilot_ratio, coh, shaped = rig, None, None, None
     try:
         response = rig.play(pilot)
     except (StepError, DivergenceError) as exc:
@@ -115,6 +115,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     else:
         on = pilot.shape[0] - q                                    # rows with the noise on (then a silent tail)
         at_rest = np.broadcast_to(rest, response.shape) if rest is not None else rig.play(np.zeros_like(pilot))
+        spent = probe_s + pilot.shape[0] * h * (1 if rest is not None else 2)
         got = float(np.sqrt(np.mean((response[:on] - at_rest[:on]) ** 2)))
         pilot_ratio = got / want if want > 0 else None
         if pilot_ratio is not None and np.isfinite(pilot_ratio) and pilot_ratio > 0 and \
@@ -122,7 +123,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
             scaled = rms / pilot_ratio
             text = ", ".join(f"{r:.4g} {n}" for r, n in zip(np.atleast_1d(scaled), rig.inputs))
             if not given:
-                duration_s = _plan(probe_s + pilot.shape[0] * h * (1 if rest is not None else 2))
+                duration_s = _plan(spent)
                 q = _capped(q, _cap(duration_s), duration_s, h)
             print(f"identify: the level pilot's response rms is {pilot_ratio:.2g} x the target's (the plant is not "
                   f"linear about rest): excitation rms {rms_text} -> {text}, {duration_s:.3g} s of excitation",
@@ -133,50 +134,48 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
             play_rig = _Replay(rig, pilot, response)
         if m_n == 1 and len(rig.outputs) == 1:
             dev_t = target[:, 0] - target[:, 0].mean()
-            # the estimate is biased low when the Welch segments are shorter than the plant's memory: the same
-            # estimate on the linearization's response to the pilot measures that bias, and is divided out
-            raw = _weighted_coherence(pilot[:on, 0], response[:on, 0] - at_rest[:on, 0], dev_t, h)
-            lin = _weighted_coherence(pilot[:on, 0], pulse.predict(pilot, deviation=True)[:on, 0], dev_t, h)
-            coh = raw / lin if lin > 0 else raw
+            dev_y = response[:on, 0] - at_rest[:on, 0]
+            coh, raw, lin = _pilot_coherence(pilot[:on, 0], dev_y, pulse.predict(pilot, deviation=True)[:on, 0],
+                                             dev_t, h)
             if coh < COHERENCE_GATE:
-                spent = probe_s + pilot.shape[0] * h * (1 if rest is not None else 2)
                 if not given:
                     duration_s = _plan(spent)
                     q = _capped(q, _cap(duration_s), duration_s, h)
-                shape, d_rms = _drive_shape(pilot[:on, 0], response[:on, 0] - at_rest[:on, 0], dev_t, h, band)
-                excitation, fresh = (_shaped(shape, d_rms, band, t_s, h, q, seed_) for t_s, seed_ in
-                                     ((duration_s, seed), (duration_s / 4, seed + 1)))
+                shape, d_rms = _drive_shape(pilot[:on, 0], dev_y, dev_t, h, band)
+                shaped = tuple(_shaped(shape, d_rms, band, t_s, h, q, seed_) for t_s, seed_ in
+                               ((duration_s, seed), (duration_s / 4, seed + 1)))
+                rms = np.array([d_rms])
                 print(f"identify: the white pilot's coherence, weighted by the target's spectrum, is {raw:.2f}, "
                       f"{coh:.2f} of the linearization's {lin:.2f} (below {COHERENCE_GATE:g}: a linear model from "
                       f"white noise would predict the rig to about {10 * np.log10(max(1 - coh, 1e-12)):.0f} dB): "
                       f"identifying instead with {duration_s:.3g} s of "
                       f"noise shaped like the drive the target needs (its estimate from the pilot: rms "
                       f"{d_rms:.4g} {rig.inputs[0]})", file=sys.stderr, flush=True)
-                model = identify(rig, method, excitation=excitation, fresh_excitation=fresh, n_taps=q,
-                                 progress=progress, rest=rest)
-                model.info["auto"] = {"band_hz": list(band), "rms": [d_rms], "n_taps": q,
-                                      "target_response_rms": want, "retries": 0, "pilot_ratio": pilot_ratio,
-                                      "pilot_coherence": coh, "excitation": "drive-shaped"}
-                model.pilot_data = (pilot, response)
-                return model
-    if progress:
+    if progress and shaped is None:
         print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps, excitation rms "
               f"{rms_text} for a response rms of {want:.4g}", file=sys.stderr, flush=True)
     last = None
     for attempt in range(max_retries):
+        level = 0.5 ** attempt                                     # lowered by halves when the rig fails
         try:
-            model = identify(play_rig, method, band_hz=band, rms=rms, duration_s=duration_s, seed=seed,
-                             n_taps=q, progress=progress, validate_s=duration_s / 4, rest=rest)
-            model.info["auto"] = {"band_hz": list(band), "rms": np.atleast_1d(rms).tolist(), "n_taps": q,
-                                  "target_response_rms": want, "retries": attempt,
-                                  "pilot_ratio": pilot_ratio, "pilot_coherence": coh,
-                                  "excitation": "band-limited white"}
-            return model
+            if shaped is None:
+                model = identify(play_rig, method, band_hz=band, rms=rms * level, duration_s=duration_s, seed=seed,
+                                 n_taps=q, progress=progress, validate_s=duration_s / 4, rest=rest)
+            else:
+                model = identify(rig, method, excitation=shaped[0] * level, fresh_excitation=shaped[1] * level,
+                                 n_taps=q, progress=progress, rest=rest)
         except ExcitationError as exc:
             last = exc
-            rms = rms * 0.5
             if progress:
                 print("identify: the rig failed, retrying at half the level", file=sys.stderr, flush=True)
+            continue
+        model.info["auto"] = {"band_hz": list(band), "rms": np.atleast_1d(rms * level).tolist(), "n_taps": q,
+                              "target_response_rms": want, "retries": attempt, "pilot_ratio": pilot_ratio,
+                              "pilot_coherence": coh,
+                              "excitation": "band-limited white" if shaped is None else "drive-shaped"}
+        if shaped is not None:
+            model.pilot_data = (pilot, response)
+        return model
     raise last
 
 
@@ -200,6 +199,15 @@ def _weighted_coherence(u, y, target_dev, h: float) -> float:
     _, c = signal.coherence(u, y, fs=1.0 / h, nperseg=nper)
     _, pt = signal.welch(target_dev, fs=1.0 / h, nperseg=nper)
     return float(np.sum(pt * np.nan_to_num(c)) / max(np.sum(pt), 1e-300))
+
+
+def _pilot_coherence(u, y, y_lin, target_dev, h: float):
+    """The white pilot's coherence weighted by the target's spectrum, divided by the same estimate on the
+    linearization's response ``y_lin`` to it (the estimate is biased low when the Welch segments are shorter than
+    the plant's memory: the linearization's value measures that bias); returns (ratio, raw, linearization's)."""
+    raw = _weighted_coherence(u, y, target_dev, h)
+    lin = _weighted_coherence(u, y_lin, target_dev, h)
+    return (raw / lin if lin > 0 else raw), raw, lin
 
 
 def _drive_shape(u, y, target_dev, h: float, band):
