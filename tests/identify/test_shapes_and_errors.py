@@ -176,6 +176,8 @@ def rig():
     (dict(method="ls", rms=1.0, duration_s=0.0), "duration_s", "duration_s"),
     (dict(method="ls", rms=1.0, duration_s=0.5, tail_s=0.0, n_taps=5000), "n_taps", "larger than the data"),
     (dict(method="ls", excitation=np.ones((100, 2))), "excitation", "inputs"),
+    (dict(method="ls", excitation=np.ones(3000), n_taps=50, fresh_excitation=np.ones((100, 2))), "fresh_excitation",
+     r"fresh_excitation has shape \(100, 2\) but the rig has inputs \['F'\]"),
     (dict(method="lms", rms=1.0, duration_s=1, n_taps=50, mu_n=3.0), "mu_n", "mu_n"),
     (dict(method="lms", rms=1.0, duration_s=1, n_taps=50, epochs=0), "epochs", "epochs"),
     (dict(method="h1", rms=1.0, duration_s=1, n_taps=50, nperseg=10**6), "nperseg", "nperseg"),

@@ -110,7 +110,7 @@ def identify(rig, method: str = "lms", *, excitation=None, band_hz=(0.0, 40.0), 
         make = _noise_maker(rig, rms_arr, band_hz, duration_s, n_taps, tail_s)
         u = _drive(rig, excitation, make, info, rms_arr=rms_arr, band_hz=band_hz, duration_s=duration_s,
                    seed=seed)
-        fresh = None if fresh_excitation is None else _as_drive(fresh_excitation, len(rig.inputs))
+        fresh = None if fresh_excitation is None else _as_drive(fresh_excitation, rig.inputs, "fresh_excitation")
         if validate and excitation is None and fresh is None:
             fresh = make(seed + 1) if validate_s is None else _noise_maker(
                 rig, rms_arr, band_hz, validate_s, n_taps, tail_s)(seed + 1)
@@ -140,12 +140,13 @@ def _identify_from_record(rig, method, u, info, *, n_taps, epochs, mu_n, nperseg
     return model
 
 
-def _as_drive(x, n_in: int) -> np.ndarray:
+def _as_drive(x, inputs, field: str) -> np.ndarray:
+    """``x`` as a (K, M) float drive for a rig with ``inputs``; a wrong shape is refused naming ``field``."""
     x = np.asarray(x, dtype=np.float64)
     x = x[:, None] if x.ndim == 1 else x
-    if x.ndim != 2 or x.shape[1] != n_in:
-        raise DfidConfigError(f"fresh_excitation must be (K,) or (K, {n_in}), got shape {x.shape}",
-                              field="fresh_excitation")
+    if x.ndim != 2 or x.shape[1] != len(inputs):
+        raise DfidConfigError(f"the {field} has shape {x.shape} but the rig has inputs {list(inputs)}: "
+                              f"pass (K,) or (K, {len(inputs)})", field=field)
     return x
 
 
@@ -201,11 +202,7 @@ def _drive(rig, excitation, make, info, *, rms_arr, band_hz, duration_s, seed):
         info.update(excitation="band_limited_noise", band_hz=[float(b) for b in band_hz],
                     rms=_per_input(rms_arr, n_in), duration_s=float(duration_s), seed=int(seed))
         return u
-    u = np.asarray(excitation, dtype=np.float64)
-    u = u[:, None] if u.ndim == 1 else u
-    if u.ndim != 2 or u.shape[1] != n_in:
-        raise DfidConfigError(f"the excitation has shape {u.shape} but the rig has inputs {list(rig.inputs)}: "
-                              f"pass (K,) or (K, {n_in})", field="excitation")
+    u = _as_drive(excitation, rig.inputs, "excitation")
     info.update(excitation="given", rms=_per_input(np.sqrt(np.mean(u ** 2, axis=0)), n_in))
     return u
 

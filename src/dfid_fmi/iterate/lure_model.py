@@ -27,7 +27,7 @@ A model is only worth its predictions, so the law judges it on every record it h
   every record again, the new test included, and kept if it passes (``describe()["kept_previous"]``
   counts those).
 
-On a linear plant or one the Lur'e form does not describe (hysteresis), the model never beats the
+On a linear plant or one the Lur'e form does not describe, the model never beats the
 linear one by the margin and the law *is* adaptive-frf, test for test. So it is wherever there is no
 model stage: a model without its identification record (identified models keep it, also in their
 ``.npz`` file, so a resumed run has it), records longer than ``max_samples``, a linear model that
@@ -35,9 +35,9 @@ already predicts fresh data to ``linear_ok_db``, or, with several channels, a FI
 :data:`MAX_MIMO_UNKNOWNS` (inputs x taps: beyond the sizes the Lur'e fit is measured at); ``describe()["model_stage"]``
 says which. With several channels the model is a :class:`~dfid_fmi.identify.lure.MimoLureModel` (one-path).
 
-Measured on the zoo (``benchmarks/bench_zoo.py``, tests to −40 dB against adaptive-frf's):
-asym-damper 2/1 (6/4), bump-stop paper-like 2 (4), coupled-2x2 1/2 (2/7), friction broadband 6 (11),
-the pad quarter car paper-like 3 (6; 4 before a refit that diverged kept the previous model); friction paper-like 12 (11); every other cell the same. Each
+Measured on the zoo (``benchmarks/bench_zoo.py``, tests to −40 dB broadband/paper-like against adaptive-frf's):
+asym-damper 2/1 (6/4), bouc-wen 3/4 (5/11), bump-stop paper-like 2 (4), coupled-2x2 paper-like 2 (7), friction
+1/1 (11/10), the pad quarter car 2/3 (7/6); every other cell the same (see the README's table). Each
 model-stage test costs seconds of computing on a 20 s record with one channel (the free run is O(K·Q):
 K rows, Q taps), 3–7 s on the 2x2 beam (8 alternations, each a block Levinson FIR solve and a θ solve).
 """
