@@ -44,6 +44,15 @@ class Rig(ABC):
     #: time of row 0 [s]
     start_time: float = 0.0
 
+    @property
+    def input_range(self) -> dict[str, tuple[float, float]]:
+        """``{input: (min, max)}`` for the inputs whose range the plant declares (an FMU's ``min``/``max``).
+
+        Inputs without a declared bound are left out; a one-sided range has ``-inf`` or ``inf`` on the
+        other side. The run turns these into drive limits unless they are overridden.
+        """
+        return {}
+
     def time(self, n_samples: int) -> np.ndarray:
         """Instants ``t_k`` [s] of rows ``0 .. n_samples-1``."""
         return self.start_time + self.step_size * np.arange(int(n_samples), dtype=np.float64)

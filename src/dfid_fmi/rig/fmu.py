@@ -152,6 +152,26 @@ class FmuRig(Rig):
             return u or (getattr(declared, "unit", None) if declared is not None else None) or ""
         return {c.name: unit(c) for c in self._in + self._out}
 
+    @property
+    def input_range(self) -> dict[str, tuple[float, float]]:
+        """``{input: (min, max)}`` for the inputs that declare ``min`` or ``max`` (on the variable or its type)."""
+        out = {}
+        for c in self._in:
+            bounds = []
+            for attr, default in (("min", -np.inf), ("max", np.inf)):
+                value = getattr(c.variable, attr, None)
+                declared = getattr(c.variable, "declaredType", None)
+                if value in (None, "") and declared is not None:
+                    value = getattr(declared, attr, None)
+                try:
+                    value = float(value) if value not in (None, "") else default
+                except (TypeError, ValueError):
+                    value = default
+                bounds.append(value if np.isfinite(value) else default)
+            if np.isfinite(bounds).any():
+                out[c.name] = (bounds[0], bounds[1])
+        return out
+
     # ------------------------------------------------------------------ set-up
 
     @staticmethod

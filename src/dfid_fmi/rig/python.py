@@ -67,6 +67,11 @@ class PythonRig(Rig):
             params[name] = value
         self._params = np.array([float(params[k]) for k in plant.parameters], dtype=np.float64)
 
+    @property
+    def input_range(self) -> dict[str, tuple[float, float]]:
+        """``{input: (min, max)}`` the plant declares (see :attr:`PythonPlant.input_range`)."""
+        return {n: (float(lo), float(hi)) for n, (lo, hi) in self.plant.input_range.items() if n in self.inputs}
+
     def _play(self, drive: np.ndarray) -> np.ndarray:
         full = np.zeros((drive.shape[0], len(self.plant.outputs)), dtype=np.float64)
         status, k = self.plant.kernel(drive, self._params, full, self.step_size)

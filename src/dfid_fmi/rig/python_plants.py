@@ -30,6 +30,8 @@ class PythonPlant:
     units: dict = field(default_factory=dict)
     #: kernel status code -> explanation
     failures: dict = field(default_factory=dict)
+    #: input name -> (min, max) the plant declares (its actuators' authority), like an FMU's min/max
+    input_range: dict = field(default_factory=dict)
 
 
 # --------------------------------------------------------------------------- shared integrator

@@ -248,7 +248,7 @@ def plant_kernel(deriv, output, start, check, prepare=None, *, delay=None):
 
 
 def zoo_plant(name, kernel, doc, *, inputs, outputs, parameters, n_sub, controlled, description, nonlinearity,
-              travel, drive_rms, response_rms, rest=None, low_hz=0.2, invalid=None) -> ZooPlant:
+              travel, drive_rms, response_rms, rest=None, low_hz=0.2, invalid=None, input_range=None) -> ZooPlant:
     """Build a :class:`ZooPlant` and its :class:`PythonPlant` (1 ms step, the zoo's failure codes).
 
     Parameters
@@ -271,6 +271,9 @@ def zoo_plant(name, kernel, doc, *, inputs, outputs, parameters, n_sub, controll
         Output -> value at rest, for the outputs that do not rest at 0.
     invalid : str, optional
         Explanation of status 2 (default: :data:`FAILURES`).
+    input_range : dict, optional
+        Input -> ``(min, max)`` the actuators can play (their authority, as an FMU declares ``min``/``max``):
+        the drive limits of every run on the plant unless overridden.
     description, nonlinearity, travel, drive_rms, response_rms, low_hz
         As in :class:`ZooPlant`.
     """
@@ -279,7 +282,8 @@ def zoo_plant(name, kernel, doc, *, inputs, outputs, parameters, n_sub, controll
                         parameters={k: (kind, v) for k, (kind, v, _) in table.items()},
                         default_step_size=STEP_SIZE, kernel=kernel,
                         units={**inputs, **outputs, **{k: unit for k, (_, _, unit) in table.items()}},
-                        failures=FAILURES if invalid is None else {**FAILURES, 2: invalid})
+                        failures=FAILURES if invalid is None else {**FAILURES, 2: invalid},
+                        input_range=dict(input_range or {}))
     return ZooPlant(plant=plant, outputs=tuple(controlled), description=description, nonlinearity=nonlinearity,
                     rest={**dict.fromkeys(outputs, 0.0), **(rest or {})}, travel=tuple(travel),
                     drive_rms=tuple(drive_rms), response_rms=response_rms, low_hz=low_hz, doc=doc)
