@@ -176,7 +176,8 @@ def _run_spec(args):
                     damage_band=_parse_range(args.damage_band, "--damage-band", "A:B"))
     law_options = {} if args.step is None else {"step": args.step}
     return RunSpec(plant=_plant_spec(args, outputs=args.output or target.columns()), target=target,
-                   law=LawSpec(args.method, law_options), identification=IdentificationSpec(method=args.identify_method),
+                   law=LawSpec(args.method, law_options), identification=IdentificationSpec(
+                       method=args.identify_method, budget_s=args.identify_seconds, excitation=args.identify_excitation),
                    model=args.model, stop=stop, slices=tuple(_parse_range(s, "--slice", "T0:T1 in seconds")
                                                              for s in args.slice or []),
                    noise_db=args.noise_db, noise_seed=args.noise_seed, damage_exponent=args.damage_exponent,
@@ -381,6 +382,8 @@ def _add_identify_parser(sub):
 
 def _add_run_parser(sub):
     from .identify import METHODS
+    from .identify.auto import EXCITATIONS
+    from .spec import IdentificationSpec
     from .io import DRIVE_FORMATS
     from .iterate import DEFAULT_LAW, LAWS
     from .iterate.stopping import STOP_RULES, THRESHOLD_ON
@@ -394,6 +397,14 @@ def _add_run_parser(sub):
     rp.add_argument("--model", help="LinearModel .npz (default: identify one from the target)")
     rp.add_argument("--identify-method", default="ls", choices=[m for m in METHODS if m != "linearize"],
                     help="identification method when no --model is given (default ls)")
+    _ident = IdentificationSpec()
+    rp.add_argument("--identify-seconds", type=float, default=_ident.budget_s,
+                    help=f"rig time the identification may take: probe, pilot, excitation and validation (default "
+                         f"{_ident.budget_s:g} s)")
+    rp.add_argument("--identify-excitation", default=_ident.excitation, choices=list(EXCITATIONS),
+                    help=f"identification excitation (default {_ident.excitation}: the spectrum and level of the "
+                         "drive the target needs, estimated through a low-level white pilot; white: band-limited "
+                         "white noise at the target's response level)")
     rp.add_argument("--step", type=float, help="mu_n for pt-fxlms, beta for the inverse methods (default 1)")
     rp.add_argument("--threshold-db", type=float, default=-40.0, help="stop at this NEE (default -40)")
     rp.add_argument("--threshold-on", default="nee_dyn", choices=sorted(THRESHOLD_ON),

@@ -298,6 +298,10 @@ class IdentificationSpec:
         whatever fits ``budget_s`` of rig time).
     budget_s : float
         Rig time [s] a target-derived identification may take (probe, excitation, validation).
+    excitation : {"test-level", "white"}
+        A target-derived identification's excitation: noise with the spectrum and level of the drive the
+        target needs (estimated through a low-level white pilot), or white noise in the target's band at the
+        level that gives the target's response RMS (:func:`~dfid_fmi.identify.auto.model_for_target`).
     n_taps : int, optional
         FIR length (default: from the pulse response when derived, else 1000).
     epochs, mu_n, nperseg, seed
@@ -309,6 +313,7 @@ class IdentificationSpec:
     band_hz: tuple | None = None
     duration_s: float | None = None
     budget_s: float = 60.0
+    excitation: str = "test-level"
     n_taps: int | None = None
     epochs: int = 100
     mu_n: float = 0.5
@@ -326,6 +331,10 @@ class IdentificationSpec:
         object.__setattr__(self, "band_hz", None if self.band_hz is None else check_band(self.band_hz))
         _positive(self.duration_s, "duration_s", allow_none=True)
         _positive(self.budget_s, "budget_s")
+        from .identify.auto import EXCITATIONS
+
+        if self.excitation not in EXCITATIONS:
+            _fail("excitation", f"unknown excitation {self.excitation!r}; excitations: {list(EXCITATIONS)}")
         _positive(self.n_taps, "n_taps", integer=True, allow_none=True)
         _positive(self.epochs, "epochs", integer=True)
         if not (isinstance(self.mu_n, (int, float)) and 0 < self.mu_n < 2):
@@ -340,14 +349,18 @@ class IdentificationSpec:
         return self.rms is None and self.method != "linearize"
 
 
-def identify_model(spec: IdentificationSpec, rig, target, *, progress: bool = True):
-    """The :class:`~dfid_fmi.identify.LinearModel` a spec asks for, on ``rig`` for ``target``."""
+def identify_model(spec: IdentificationSpec, rig, target, *, progress: bool = True, limits=None):
+    """The :class:`~dfid_fmi.identify.LinearModel` a spec asks for, on ``rig`` for ``target``.
+
+    A target-derived identification plays nothing beyond ``limits`` (a :class:`~dfid_fmi.iterate.DriveLimits`)
+    and the input ranges the rig declares."""
     from .identify import identify
     from .identify.auto import model_for_target
 
     if spec.from_target:
         return model_for_target(rig, target, method=spec.method, duration_s=spec.duration_s, seed=spec.seed,
-                                n_taps=spec.n_taps, progress=progress, budget_s=spec.budget_s)
+                                n_taps=spec.n_taps, progress=progress, budget_s=spec.budget_s, limits=limits,
+                                excitation=spec.excitation)
     return identify(rig, spec.method, rms=spec.rms, band_hz=spec.band_hz or (0.0, 40.0),
                     duration_s=60.0 if spec.duration_s is None else spec.duration_s,
                     n_taps=spec.n_taps or 1000, epochs=spec.epochs, mu_n=spec.mu_n, nperseg=spec.nperseg,
@@ -688,7 +701,7 @@ def _model_for(spec, rig, target, progress):
 
     if spec.model is not None:
         return LinearModel.load(spec.model)
-    model = identify_model(spec.identification, rig, target, progress=progress)
+    model = identify_model(spec.identification, rig, target, progress=progress, limits=spec.plant.drive_limits())
     fresh = model.quality.get("fresh")
     if progress and fresh is not None and fresh > -10.0:
         print(f"identify: the linear model predicts fresh data to only {fresh:.1f} dB NEE (the plant is far from "

@@ -11,7 +11,7 @@ from .excitation import band_limited_noise
 from .identify import _noise_maker, _rms_per_input, identify
 from .linearize import numeric_linearization
 
-__all__ = ["target_band_hz", "model_for_target", "check_excitation_level", "input_scale", "LEVEL_RANGE"]
+__all__ = ["target_band_hz", "model_for_target", "check_excitation_level", "input_scale", "LEVEL_RANGE", "EXCITATIONS"]
 
 
 def target_band_hz(target, step_size: float, energy_share: float = 0.999, margin: float = 2.0):
@@ -44,10 +44,24 @@ def _memory_taps(pulse: np.ndarray, floor: float = 1e-4, lo: int = 64, hi: int =
     return int(np.clip(int(1.25 * (above[-1] + 1)), lo, hi))
 
 
+#: excitation kinds of :func:`model_for_target`
+EXCITATIONS = ("test-level", "white")
+#: the test-level identification's white pilot plays at this fraction of the level that would make the linearized
+#: rig's response RMS the target's (a low-level look at the plant: below its saturations)
+PILOT_LEVEL = 0.3
+
+
 def model_for_target(rig, target, *, method: str = "ls", duration_s: float | None = None, seed: int = 0,
                      n_taps: int | None = None, progress: bool = True, max_retries: int = 6,
-                     budget_s: float = 60.0):
+                     budget_s: float = 60.0, limits=None, excitation: str = "test-level"):
     """Identify a linear model whose excitation is chosen from the target.
+
+    ``excitation="test-level"`` (the default): the model is identified at the test's level and spectrum,
+    where the tests will run (:func:`_test_level_model`): a short low-level white pilot gives a first H1,
+    its inverse applied to the target's spectrum gives the spectrum and level of the drive the target needs,
+    and the excitation is noise with that spectrum (independent channels), never beyond ``limits`` (and the
+    input ranges the rig declares). ``excitation="white"``: band-limited white noise at the level that makes
+    the response's RMS the target's, as described below.
 
     * band: :func:`target_band_hz` of the target;
     * FIR length: from a numeric pulse response, where it has decayed to 1e-4 of its peak (up to
@@ -77,10 +91,20 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     LinearModel
         ``info["auto"]`` records the derived band, level and taps.
     """
+    if excitation not in EXCITATIONS:
+        raise DfidConfigError(f"excitation must be one of {list(EXCITATIONS)}, got {excitation!r}", field="excitation")
     target = np.asarray(target, dtype=np.float64)
     target = target[:, None] if target.ndim == 1 else target
+    from ..iterate.limits import DriveLimits
+
+    limits = DriveLimits.with_declared(limits, rig)
+    if excitation == "test-level":
+        return _test_level_model(rig, target, method=method, duration_s=duration_s, seed=seed, n_taps=n_taps,
+                                 progress=progress, max_retries=max_retries, budget_s=budget_s, limits=limits)
+    if limits is not None:
+        rig = _Guarded(rig, limits)
     band = target_band_hz(target, rig.step_size)
-    pulse = _probe_pulse(rig, target.shape[0])
+    pulse = _probe_pulse(rig, target.shape[0], limits)
     h = rig.step_size
     q = n_taps or _memory_taps(pulse.taps)
     m_n = len(rig.inputs)
@@ -110,7 +134,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     play_rig, pilot_ratio, coh, shaped = rig, None, None, None
     try:
         response = rig.play(pilot)
-    except (StepError, DivergenceError) as exc:
+    except (StepError, DivergenceError, ExcitationError) as exc:
         print(f"identify: the rig failed on the level pilot ({exc}); keeping the level", file=sys.stderr, flush=True)
     else:
         on = pilot.shape[0] - q                                    # rows with the noise on (then a silent tail)
@@ -181,6 +205,9 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
 
 #: the level pilot's response RMS over the target's beyond which the level is scaled (a factor, either way)
 LEVEL_TOLERANCE = 2.0
+#: the test-level validation record's response RMS over the target's beyond which the excitation's level is
+#: scaled (a factor, either way: about 2 dB)
+LEVEL_MATCH = 1.25
 #: below this coherence of the white pilot (weighted by the target's spectrum) a single-channel rig is identified
 #: with noise shaped like the drive the target needs (the coherence threshold of :func:`~.identify.identify`)
 COHERENCE_GATE = 0.75
@@ -247,6 +274,25 @@ def _capped(q: int, cap: int, duration_s: float, h: float) -> int:
     return q
 
 
+class _Guarded:
+    """A rig proxy that refuses (:class:`ExcitationError`) a drive beyond the drive limits instead of playing it."""
+
+    def __init__(self, rig, limits):
+        self.rig, self._limits = rig, limits
+
+    def __getattr__(self, name):
+        return getattr(self.rig, name)
+
+    def play(self, drive, *args, **kwargs):
+        u = np.asarray(drive, dtype=np.float64)
+        u = u[:, None] if u.ndim == 1 else u
+        if not np.array_equal(self._limits.project(u, self.rig.inputs, self.rig.step_size), u):
+            raise ExcitationError(f"the white excitation (rms {np.sqrt(np.mean(u ** 2, axis=0)).round(4).tolist()} "
+                                  f"for inputs {list(self.rig.inputs)}) goes beyond the drive limits "
+                                  f"{self._limits.describe()}: not played")
+        return self.rig.play(drive, *args, **kwargs)
+
+
 class _Replay:
     """A rig proxy that answers the one drive already played with its recorded response (the level pilot, reused
     as the validation record), and plays everything else."""
@@ -301,7 +347,7 @@ def check_excitation_level(rig, rms, response_rms: float) -> None:
                 "--step-size (try a smaller one) and that its parameters are sane")
 
 
-def _probe_pulse(rig, target_len: int):
+def _probe_pulse(rig, target_len: int, limits=None):
     """A first small-signal look at the plant: the numeric pulse response at growing heights until it answers.
 
     A plant that diverges (:class:`~dfid_fmi.errors.DivergenceError`) even for a pulse a million
@@ -309,9 +355,10 @@ def _probe_pulse(rig, target_len: int):
     """
     probe_len = min(max(4096, target_len // 4), 65536)
     amp, pulse, diverged = 1.0, None, []
+    cap = _pulse_cap(rig, limits)
     for _ in range(12):
         try:
-            pulse = numeric_linearization(rig, n_taps=probe_len, amplitude=amp)
+            pulse = numeric_linearization(rig, n_taps=probe_len, amplitude=np.minimum(amp, cap))
         except DivergenceError as exc:
             diverged.append(exc)
             if len(diverged) >= 3:
@@ -327,6 +374,16 @@ def _probe_pulse(rig, target_len: int):
     if pulse is None:
         raise ExcitationError("the rig fails even for small pulses: cannot derive an excitation")
     return pulse
+
+
+def _pulse_cap(rig, limits) -> np.ndarray:
+    """Per input, the largest probe pulse (played with either sign): a tenth of the nearer drive limit."""
+    cap = np.full(len(rig.inputs), np.inf)
+    if limits is None:
+        return cap
+    one = np.ones((1, len(rig.inputs)))
+    ratio = np.maximum(limits.peak_ratio(one, rig.inputs), limits.peak_ratio(-one, rig.inputs))
+    return np.where(ratio > 0, 0.1 / np.where(ratio > 0, ratio, 1.0), cap)
 
 
 def _excitation_rms(rig, target, pulse, band, duration_s: float, seed: int):
@@ -354,3 +411,182 @@ def _excitation_rms(rig, target, pulse, band, duration_s: float, seed: int):
                     else 1.0 for m in range(m_n)]) / np.sqrt(m_n)
     rms_text = ", ".join(f"{r:.4g} {n}" for r, n in zip(rms, rig.inputs))
     return (float(rms[0]) if m_n == 1 else rms), want, rms_text
+
+
+# --------------------------------------------------------------------------- identification at the test's level
+
+def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress, max_retries, budget_s, limits):
+    """:func:`model_for_target` at the test's level and spectrum (see there); every drive played is inside
+    ``limits`` (a :class:`~dfid_fmi.iterate.DriveLimits` or None).
+
+    Rig time: the probe, a white pilot (a quarter of the excitation's length) at :data:`PILOT_LEVEL` of the
+    white level, the shaped excitation and a fresh shaped validation record (a quarter), within ``budget_s``
+    unless ``duration_s`` fixes the excitation's length. When the excitation's response RMS is off the
+    target's by more than :data:`LEVEL_TOLERANCE` (the pilot's H1 misjudged the gain at the test's level),
+    the level is scaled by the ratio and played again, said.
+    """
+    h, m_n = rig.step_size, len(rig.inputs)
+    band = target_band_hz(target, h)
+    pulse = _probe_pulse(rig, target.shape[0], limits)
+    q = n_taps or _memory_taps(pulse.taps)
+    probe_s = (1 + 2 * m_n) * pulse.n_taps * h
+    rms, want, _ = _excitation_rms(rig, target, pulse, band, 20.0, seed)
+    check_excitation_level(rig, rms, want)
+    rest = pulse.operating_point if pulse.info.get("at_rest") else None
+    fixed = duration_s is not None
+    if not fixed:                    # excitation + its silent tail + pilot (1/4) + validation (1/4), these two untailed
+        duration_s = max(10.0, (budget_s - probe_s - q * h) / 1.5)
+        duration_s = max(10.0, (budget_s - probe_s - min(q, _cap(duration_s, h, m_n)) * h) / 1.5)
+    q = _capped(q, _cap(duration_s, h, m_n), duration_s, h)
+    dev_t = target - (rest if rest is not None else rig.play(np.zeros((target.shape[0], m_n))))
+    dev_t = dev_t - dev_t.mean(axis=0)
+    pilot, response = _pilot(rig, PILOT_LEVEL * np.atleast_1d(rms), band, duration_s / 4, q, seed + 2, limits)
+    on = pilot.shape[0]
+    at_rest = np.broadcast_to(rest, response.shape) if rest is not None else rig.play(np.zeros_like(pilot))
+    shapes, d_rms = _mimo_drive_shape(pilot[:on], response[:on] - at_rest[:on], dev_t, h, band)
+    if progress:
+        text = ", ".join(f"{r:.4g} {n}" for r, n in zip(d_rms, rig.inputs))
+        print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps; the white pilot "
+              f"({pilot.shape[0] * h:.3g} s at {PILOT_LEVEL:g} x the white level) estimates the drive the target "
+              f"needs: rms {text}; identifying with {duration_s:.3g} s of noise of that spectrum and level "
+              f"(and {duration_s / 4:.3g} s to validate)", file=sys.stderr, flush=True)
+    level, last = 1.0, None
+    for attempt in range(max_retries):
+        fresh = _limited(_shaped_mimo(shapes, d_rms * level, band, duration_s / 4, h, 0, seed + 1), limits, rig)
+        try:                         # the validation record first: it checks the level before the excitation
+            fresh_y = rig.play(fresh)
+        except (StepError, DivergenceError) as exc:
+            last, level = ExcitationError(f"the test-level validation record made the rig fail: {exc}"), level / 2
+            print("identify: the rig failed, retrying at half the level", file=sys.stderr, flush=True)
+            continue
+        ratio = _level_ratio(fresh, fresh_y, at_rest[0], want)
+        scale = 1.0 if ratio is None or 1.0 / LEVEL_MATCH <= ratio <= LEVEL_MATCH else 1.0 / ratio
+        if scale != 1.0 and progress:
+            print(f"identify: the validation record's response rms is {ratio:.2g} x the target's (the pilot's H1 "
+                  f"misjudged the gain at the test's level): the excitation plays at {scale:.3g} x that level",
+                  file=sys.stderr, flush=True)
+        u = _limited(_shaped_mimo(shapes, d_rms * level * scale, band, duration_s, h, q, seed), limits, rig)
+        try:
+            model = identify(_Replay(rig, fresh, fresh_y), method, excitation=u, fresh_excitation=fresh, n_taps=q,
+                             progress=progress, rest=rest)
+        except ExcitationError as exc:
+            last, level = exc, level * 0.5
+            if progress:
+                print("identify: the rig failed, retrying at half the level", file=sys.stderr, flush=True)
+            continue
+        model.info["auto"] = {"band_hz": list(band), "rms": (d_rms * level * scale).tolist(), "n_taps": q,
+                              "target_response_rms": want, "retries": attempt, "pilot_level": PILOT_LEVEL,
+                              "excitation": "test-level", "level_ratio": ratio, "level_scale": scale,
+                              "limits": None if limits is None else limits.describe()}
+        if m_n == 1 and len(rig.outputs) == 1:
+            model.pilot_data = (pilot, response)
+        if progress:
+            _say_quality(model)
+        return model
+    raise last
+
+
+def _cap(seconds: float, h: float, m_n: int) -> int:
+    """The longest FIR ``seconds`` of excitation support: four samples per unknown (M·Q per output)."""
+    return max(64, int(seconds / h) // (4 * m_n))
+
+
+def _level_ratio(u, y, rest, want: float):
+    """The response RMS (deviation from ``rest``, where the drive is on) over the target's ``want``."""
+    on = np.any(np.asarray(u) != 0, axis=1)
+    got = float(np.sqrt(np.mean((np.asarray(y)[on] - np.asarray(rest).reshape(1, -1)) ** 2))) if on.any() else 0.0
+    return got / want if want > 0 and np.isfinite(got) and got > 0 else None
+
+
+def _say_quality(model) -> None:
+    per = model.info.get("fresh_per_output_db")
+    if per is None:
+        return
+    text = ", ".join(f"{n} {v:.1f} dB" for n, v in zip(model.outputs, per))
+    print(f"identify: the model predicts the fresh validation record to {model.quality['fresh']:.1f} dB NEE "
+          f"({text})", file=sys.stderr, flush=True)
+
+
+def _pilot(rig, rms, band, seconds, q, seed, limits):
+    """Play a white pilot of ``rms`` per input (halved while the rig fails on it): (drive, response)."""
+    rms = np.asarray(rms, dtype=np.float64)
+    for _ in range(6):
+        u = _limited(_noise_maker(rig, _rms_per_input(rms if rms.size > 1 else float(rms[0]), len(rig.inputs)),
+                                  band, seconds, q, 0.0)(seed), limits, rig)
+        try:
+            return u, rig.play(u)
+        except (StepError, DivergenceError) as exc:
+            print(f"identify: the rig failed on the white pilot ({exc}); halving its level", file=sys.stderr,
+                  flush=True)
+            rms = rms * 0.5
+    raise ExcitationError("the rig fails on the white pilot even at 1/64 of the level the linearization asks for")
+
+
+def _limited(u, limits, rig):
+    """``u`` projected onto the drive limits (None: unchanged)."""
+    return u if limits is None else np.ascontiguousarray(limits.project(u, rig.inputs, rig.step_size))
+
+
+def _mimo_drive_shape(u, y, target_dev, h: float, band, rel_reg: float = 1e-3):
+    """Per input, the power spectrum of the drive the target needs and its RMS: ``diag(H⁺ S_tt H⁺ᴴ)`` with the
+    pilot's H1 ``H = S_yu S_uu⁻¹`` (Welch, coarse: the pilot is short) and its Tikhonov inverse
+    ``H⁺ = (HᴴH + λI)⁻¹Hᴴ`` (λ = ``rel_reg`` × the largest σ² in the band), ``S_tt`` the target's spectral matrix
+    (interpolated onto the pilot's grid), zero at DC and outside the band, smoothed over 0.5 Hz.
+
+    Returns ``(shapes, rms)``: a list of callables ``shape_m(f)`` (amplitude) and an array (M,)."""
+    from scipy import signal
+
+    fs = 1.0 / h
+    m_n, p_n = u.shape[1], y.shape[1]
+    nper = _welch_segment(u.shape[0])
+    kw = dict(fs=fs, nperseg=nper)
+    fc, _ = signal.welch(u[:, 0], **kw)
+    s_uu = np.empty((fc.size, m_n, m_n), dtype=complex)
+    s_uy = np.empty((fc.size, m_n, p_n), dtype=complex)
+    for i in range(m_n):
+        for j in range(m_n):
+            s_uu[:, i, j] = signal.csd(u[:, i], u[:, j], **kw)[1]
+        for p in range(p_n):
+            s_uy[:, i, p] = signal.csd(u[:, i], y[:, p], **kw)[1]
+    inside = (fc > 0) & (fc >= band[0]) & (fc <= band[1])
+    hh = np.zeros((fc.size, p_n, m_n), dtype=complex)
+    good = inside & (np.real(np.trace(s_uu, axis1=1, axis2=2)) > 1e-12 * np.real(np.trace(s_uu, axis1=1, axis2=2)).max())
+    hh[good] = np.swapaxes(np.linalg.solve(s_uu[good], s_uy[good]), 1, 2)     # H = S_yu S_uu^-1, (P, M)
+    # the target's spectral matrix on a finer grid, then averaged onto the pilot's
+    nt = int(min(8192, target_dev.shape[0]))
+    f, _ = signal.welch(target_dev[:, 0], fs=fs, nperseg=nt)
+    s_tt = np.empty((f.size, p_n, p_n), dtype=complex)
+    for a in range(p_n):
+        for b in range(p_n):
+            s_tt[:, a, b] = signal.csd(target_dev[:, a], target_dev[:, b], fs=fs, nperseg=nt)[1]
+    h_f = np.empty((f.size, p_n, m_n), dtype=complex)
+    for p in range(p_n):
+        for m in range(m_n):
+            h_f[:, p, m] = np.interp(f, fc, hh[:, p, m].real) + 1j * np.interp(f, fc, hh[:, p, m].imag)
+    sig = np.linalg.svd(hh[good], compute_uv=False)
+    lam = rel_reg * (float(np.max(sig)) ** 2 if sig.size else 1.0)
+    hc = np.conj(np.swapaxes(h_f, 1, 2))
+    h_inv = np.linalg.solve(hc @ h_f + lam * np.eye(m_n)[None], hc)             # (F, M, P)
+    s_dd = np.real(np.einsum("fmp,fpq,fnq->fmn", h_inv, s_tt, np.conj(h_inv)).diagonal(axis1=1, axis2=2))
+    s_dd = np.where(((f > 0) & (f >= band[0]) & (f <= band[1]))[:, None], np.maximum(s_dd, 0.0), 0.0)
+    width = max(1, int(round(0.5 / f[1])))
+    kernel = np.ones(width) / width
+    s_dd = np.stack([np.convolve(s_dd[:, m], kernel, mode="same") for m in range(m_n)], axis=1)
+    s_dd[f == 0] = 0.0
+    d_rms = np.sqrt(np.sum(s_dd, axis=0) * (f[1] - f[0]))
+    if not np.all(np.isfinite(d_rms) & (d_rms > 0)):
+        raise ExcitationError(f"the white pilot's H1 gives no usable drive estimate for inputs "
+                              f"{[n for n, r in zip(range(m_n), d_rms) if not (np.isfinite(r) and r > 0)]}")
+    shapes = [(lambda x, col=s_dd[:, m]: np.sqrt(np.interp(x, f, col))) for m in range(m_n)]
+    return shapes, d_rms
+
+
+def _shaped_mimo(shapes, rms, band, duration_s: float, h: float, q: int, seed: int) -> np.ndarray:
+    """Independent noise channels, each with its ``shapes[m]`` spectrum and ``rms[m]``, faded, with a silent tail."""
+    from .excitation import _n_samples, _shaped_noise, fade_and_scale
+
+    n = _n_samples(duration_s, h)
+    seeds = np.random.SeedSequence(int(seed)).spawn(len(shapes))
+    cols = [fade_and_scale(_shaped_noise(n, 1, 1.0 / h, band, np.random.default_rng(s_), shape), float(r), h,
+                           fade_s=0.5, tail_s=q * h)[:, 0] for shape, r, s_ in zip(shapes, rms, seeds)]
+    return np.ascontiguousarray(np.stack(cols, axis=1))

@@ -136,7 +136,9 @@ def _identify_from_record(rig, method, u, info, *, n_taps, epochs, mu_n, nperseg
     if fresh is not None:
         base2 = baseline if rest is None else np.broadcast_to(baseline[0], (fresh.shape[0], baseline.shape[1]))
         y2, _ = _play_excitation(rig, fresh, info["rms"], base2)
-        model.quality["fresh"] = nee_db(y2 - model.predict(fresh, deviation=True), y2)
+        e2 = y2 - model.predict(fresh, deviation=True)
+        model.quality["fresh"] = nee_db(e2, y2)
+        model.info["fresh_per_output_db"] = [nee_db(e2[:, j], y2[:, j]) for j in range(y2.shape[1])]
     return model
 
 

@@ -54,6 +54,9 @@ class DriveLimits:
         Largest |du/dt| (input units per second); the rig starts from a zero drive.
     rms : float, sequence or {input: value}, optional
         Largest RMS (input units).
+    bounds : {input: (low, high)}, optional
+        An asymmetric range of u (input units), as an FMU declares ``min``/``max`` (see
+        :meth:`with_declared`); either side may be infinite.
 
     ``project(drive, inputs, step_size)`` returns the nearest drive (clip, then a forward rate
     limiter, then an RMS scale-down, then a final clip) that satisfies every limit; the loop plays
@@ -63,17 +66,67 @@ class DriveLimits:
     amplitude: object = None
     rate: object = None
     rms: object = None
+    bounds: object = None
 
     def active(self) -> bool:
-        return any(v is not None for v in (self.amplitude, self.rate, self.rms))
+        return any(v is not None for v in (self.amplitude, self.rate, self.rms, self.bounds))
+
+    @classmethod
+    def with_declared(cls, limits: "DriveLimits | None", rig) -> "DriveLimits | None":
+        """``limits`` plus the input ranges the rig declares (:attr:`~dfid_fmi.rig.base.Rig.input_range`).
+
+        A declared range becomes the input's ``bounds`` unless ``limits`` already bound that input
+        (a given ``amplitude`` or ``bounds`` overrides the declaration). None when nothing limits the drive.
+        """
+        declared = dict(getattr(rig, "input_range", None) or {})
+        given_amp = limits.amplitude if limits is not None else None
+        given_bounds = dict(limits.bounds or {}) if limits is not None else {}
+        amp_named = set(given_amp) if isinstance(given_amp, dict) else (set(rig.inputs) if given_amp is not None
+                                                                         else set())
+        extra = {n: r for n, r in declared.items() if n not in amp_named and n not in given_bounds}
+        if not extra:
+            return limits if limits is None or limits.active() else None
+        base = limits or cls()
+        return cls(amplitude=base.amplitude, rate=base.rate, rms=base.rms, bounds={**extra, **given_bounds})
+
+    def _bounds(self, inputs):
+        if self.bounds is None:
+            return None
+        unknown = set(self.bounds) - set(inputs)
+        if unknown:
+            raise ValueError(f"bounds for unknown input(s) {sorted(unknown)}; inputs are {list(inputs)}")
+        lo = np.array([float(self.bounds.get(n, (-np.inf, np.inf))[0]) for n in inputs])
+        hi = np.array([float(self.bounds.get(n, (-np.inf, np.inf))[1]) for n in inputs])
+        if np.any(np.isnan(lo) | np.isnan(hi) | (lo >= hi)):
+            raise ValueError(f"bounds must be (low, high) with low < high, got {self.bounds}")
+        return lo, hi
+
+    def peak_ratio(self, drive: np.ndarray, inputs) -> np.ndarray:
+        """Per input, the drive's largest excursion over its limit (amplitude or the bound on its side): <= 1 inside."""
+        u = np.asarray(drive, dtype=np.float64).reshape(np.shape(drive)[0], -1)
+        ratio = np.zeros(u.shape[1])
+        amp = _per_channel(self.amplitude, inputs, "amplitude")
+        if amp is not None:
+            ratio = np.maximum(ratio, np.max(np.abs(u), axis=0) / amp)
+        b = self._bounds(inputs)
+        if b is not None:
+            lo, hi = b
+            with np.errstate(divide="ignore", invalid="ignore"):
+                up = np.where(np.isfinite(hi) & (hi > 0), np.max(u, axis=0) / hi, 0.0)
+                down = np.where(np.isfinite(lo) & (lo < 0), np.min(u, axis=0) / lo, 0.0)
+            ratio = np.maximum(ratio, np.maximum(up, down))
+        return ratio
 
     def project(self, drive: np.ndarray, inputs, step_size: float) -> np.ndarray:
         u = np.array(drive, dtype=np.float64, copy=True)
         amp = _per_channel(self.amplitude, inputs, "amplitude")
         rate = _per_channel(self.rate, inputs, "rate")
         rms = _per_channel(self.rms, inputs, "rms")
+        bounds = self._bounds(inputs)
         if amp is not None:
             np.clip(u, -amp, amp, out=u)
+        if bounds is not None:
+            np.clip(u, bounds[0], bounds[1], out=u)
         if rate is not None:
             u = _rate_limit(np.ascontiguousarray(u), rate * step_size)
         if rms is not None:
@@ -82,11 +135,16 @@ class DriveLimits:
             u *= factor
         if amp is not None:
             np.clip(u, -amp, amp, out=u)
+        if bounds is not None:
+            np.clip(u, bounds[0], bounds[1], out=u)
         return u
 
     def describe(self) -> dict:
         conv = (lambda v: v if v is None or isinstance(v, dict) else np.atleast_1d(v).tolist())  # noqa: E731
-        return {"amplitude": conv(self.amplitude), "rate": conv(self.rate), "rms": conv(self.rms)}
+        out = {"amplitude": conv(self.amplitude), "rate": conv(self.rate), "rms": conv(self.rms)}
+        if self.bounds is not None:
+            out["bounds"] = {n: [float(lo), float(hi)] for n, (lo, hi) in self.bounds.items()}
+        return out
 
 
 @dataclass(frozen=True)

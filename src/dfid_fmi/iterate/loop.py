@@ -14,6 +14,7 @@ from ..errors import DfidAborted, DfidConfigError, DfidInterrupted, StepError
 from .base import UpdateLaw
 from .log import (INITIAL, PREDICTED_LIMIT, RESPONSE_LIMIT, ROLLBACK, STALLED, STEP_HALVED, STOP_EVENTS, UNREACHABLE,
                   IterationLog, write_log)
+from .limits import DriveLimits
 from .slices import slice_mask
 from .stopping import Rollback, StopRule
 
@@ -442,7 +443,8 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     channel_weights : sequence of float, optional
         Output weights w_p of the total NEE ``Σ_p w_p Σe_p² / Σ_p w_p Σd_p²`` (default 1 each).
     limits : DriveLimits, optional
-        Actuator authority: every drive is projected onto it before it is played.
+        Actuator authority: every drive is projected onto it before it is played. The input ranges the rig
+        declares (``rig.input_range``: an FMU's ``min``/``max``) are added for the inputs it does not bound.
     damage_exponent : float or None
         Basquin exponent of the logged pseudo-damage ratio (None: not computed).
     keep_responses, keep_dir
@@ -488,7 +490,7 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
                             damage_band=damage_band, patience=patience, min_improvement_db=min_improvement_db)
     if stop.damage_band is not None and damage_exponent is None:
         raise DfidConfigError("damage_band needs damage_exponent", field="damage_band")
-    limits = limits if limits is not None and limits.active() else None
+    limits = DriveLimits.with_declared(limits if limits is not None and limits.active() else None, rig)
     mask = None if not slices else slice_mask(target.shape[0], rig.step_size, slices, taper_s=slice_taper_s,
                                               start_time=rig.start_time)[:, None]
     log = IterationLog(target, rig.inputs, rig.outputs, weights=_as_weights(channel_weights, rig.outputs),

@@ -35,6 +35,8 @@ from .delay import DELAY
 from .friction import FRICTION
 from .hysteresis import BOUC_WEN
 from .quartercar import QUARTER_CAR_PAD
+from .road2post import ROAD_2POST
+from .road4post import ROAD_4POST
 from .servohydraulic import VALVE
 from .structure import LIGHTLY_DAMPED
 from .targets import TARGET_KINDS, ZooTargets, zoo_targets
@@ -43,7 +45,7 @@ __all__ = ["ZOO", "ZooPlant", "ZooTargets", "zoo_rig", "zoo_targets", "TARGET_KI
 
 #: registry name -> zoo plant
 ZOO: dict[str, ZooPlant] = {zp.name: zp for zp in (LIGHTLY_DAMPED, DELAY, BUMP_STOP, ASYM_DAMPER, BOUC_WEN,
-                                                   FRICTION, VALVE, QUARTER_CAR_PAD, COUPLED_2X2)}
+                                                   FRICTION, VALVE, QUARTER_CAR_PAD, COUPLED_2X2, ROAD_2POST, ROAD_4POST)}
 
 
 def zoo_rig(name: str, outputs=None, *, step_size: float | None = None, **overrides) -> PythonRig:

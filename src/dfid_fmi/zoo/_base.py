@@ -24,7 +24,7 @@ import builtins
 import hashlib
 import inspect
 import types
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -32,13 +32,16 @@ from numba.core.dispatcher import Dispatcher
 
 from ..rig.python_plants import PythonPlant
 
-__all__ = ["ZooPlant", "make_player", "plant_kernel", "zoo_plant", "with_derived", "sub_steps", "FAILURES"]
+__all__ = ["ZooPlant", "make_player", "plant_kernel", "zoo_plant", "with_derived", "sub_steps", "FAILURES",
+           "STEP_SIZE", "DEFAULT_KINDS"]
 
 #: kernel status codes shared by every zoo plant
 FAILURES = {1: "the state became non-finite (the drive is too large for the plant)",
             2: "invalid parameters or step size (masses/time constants must be > 0, nSubSteps >= 1)"}
-#: communication step of every zoo plant [s]
+#: default communication step of a zoo plant [s] (a plant may declare its own: ``zoo_plant(step_size=...)``)
 STEP_SIZE = 0.001
+#: target kind -> spectrum name of a plant that declares no kinds (see :attr:`ZooPlant.kinds`)
+DEFAULT_KINDS = {"paper-like": "paper-like", "broadband": "broadband"}
 
 
 @dataclass(frozen=True)
@@ -62,12 +65,24 @@ class ZooPlant:
     drive_rms : tuple of float
         Drive RMS of the pilot run used to linearise the plant at a realistic level [input units].
     response_rms : dict
-        Target kind (``"paper-like"``, ``"broadband"``) -> RMS of each controlled output about
-        its rest value [output units].
+        Target kind (a key of :attr:`kinds`) -> RMS of each controlled output about its rest
+        value [output units].
     low_hz : float
         Lower band edge of the targets' dynamic content [Hz].
     doc : str
         The plant's documentation (physical meaning, units of every channel and parameter).
+    kinds : dict
+        Target kind -> name of its response spectrum (a key of
+        :data:`dfid_fmi.zoo.targets.SPECTRA`), in the order the targets are made (each kind's
+        seeded stream follows from its position). Default :data:`DEFAULT_KINDS`: the
+        ``paper-like`` and ``broadband`` targets of every plant that declares no kinds of its own.
+    pilot_hz : tuple of float
+        Band ``(lo, hi)`` [Hz] of the pilot noise the targets' maker linearises the plant with (it
+        should cover the targets' band).
+    linear_range : dict
+        Diagnostic output -> open range ``(lo, hi)`` inside which the plant's main nonlinearity is
+        inactive (a tyre force in ``(0, inf)``: the wheel on its pad; a valve command in
+        ``(-1, 1)``: the spool not saturated); see :meth:`activity`. Empty: not declared.
     """
 
     plant: PythonPlant
@@ -80,6 +95,9 @@ class ZooPlant:
     response_rms: dict
     low_hz: float = 0.2
     doc: str = ""
+    kinds: dict = field(default_factory=lambda: dict(DEFAULT_KINDS))
+    pilot_hz: tuple = (0.1, 25.0)
+    linear_range: dict = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -95,6 +113,35 @@ class ZooPlant:
     def linear(self) -> bool:
         """True for a linear plant."""
         return self.nonlinearity == "none"
+
+    @property
+    def step_size(self) -> float:
+        """The plant's communication step [s] (the step its targets are made at)."""
+        return self.plant.default_step_size
+
+    def activity(self, response) -> np.ndarray:
+        """The samples where the plant's main nonlinearity is active.
+
+        Parameters
+        ----------
+        response : ndarray (K, len(plant.outputs))
+            A record of every output, ``zoo_rig(name, outputs="all").play(drive)``.
+
+        Returns
+        -------
+        ndarray of bool (K,)
+            True where any output of :attr:`linear_range` is not strictly inside its range
+            (``mean()`` of it: the share of the samples).
+        """
+        y = np.asarray(response, dtype=np.float64)
+        if y.ndim != 2 or y.shape[1] != len(self.plant.outputs):
+            raise ValueError(f"activity needs a record of every output of {self.name!r} "
+                             f"({len(self.plant.outputs)} columns), got shape {y.shape}")
+        active = np.zeros(y.shape[0], dtype=bool)
+        for name, (lo, hi) in self.linear_range.items():
+            col = y[:, self.plant.outputs.index(name)]
+            active |= ~((col > lo) & (col < hi))
+        return active
 
 
 def make_player(deriv, output):
@@ -248,8 +295,9 @@ def plant_kernel(deriv, output, start, check, prepare=None, *, delay=None):
 
 
 def zoo_plant(name, kernel, doc, *, inputs, outputs, parameters, n_sub, controlled, description, nonlinearity,
-              travel, drive_rms, response_rms, rest=None, low_hz=0.2, invalid=None, input_range=None) -> ZooPlant:
-    """Build a :class:`ZooPlant` and its :class:`PythonPlant` (1 ms step, the zoo's failure codes).
+              travel, drive_rms, response_rms, rest=None, low_hz=0.2, invalid=None, input_range=None,
+              step_size=STEP_SIZE, kinds=None, pilot_hz=(0.1, 25.0), linear_range=None) -> ZooPlant:
+    """Build a :class:`ZooPlant` and its :class:`PythonPlant` (1 ms step unless told, the zoo's failure codes).
 
     Parameters
     ----------
@@ -274,16 +322,31 @@ def zoo_plant(name, kernel, doc, *, inputs, outputs, parameters, n_sub, controll
     input_range : dict, optional
         Input -> ``(min, max)`` the actuators can play (their authority, as an FMU declares ``min``/``max``):
         the drive limits of every run on the plant unless overridden.
+    step_size : float
+        The plant's communication step [s] (:data:`STEP_SIZE`, 1 ms, unless its content needs a
+        smaller one): the default step of its rigs, and the step its targets are made at.
+    kinds : dict, optional
+        Target kind -> spectrum name (default :data:`DEFAULT_KINDS`); ``response_rms`` must give
+        a level for every kind.
+    pilot_hz, linear_range
+        As in :class:`ZooPlant` (``linear_range``: default none).
     description, nonlinearity, travel, drive_rms, response_rms, low_hz
         As in :class:`ZooPlant`.
     """
+    kinds = dict(DEFAULT_KINDS if kinds is None else kinds)
+    if set(response_rms) != set(kinds):
+        raise ValueError(f"{name}: response_rms gives levels for {sorted(response_rms)}, the kinds are {sorted(kinds)}")
+    unknown = set(linear_range or {}) - set(outputs)
+    if unknown:
+        raise ValueError(f"{name}: linear_range names {sorted(unknown)}, which are not outputs")
     table = {**{k: ("Real", v, unit) for k, (v, unit) in parameters.items()}, "nSubSteps": ("Integer", n_sub, "1")}
     plant = PythonPlant(name=name, inputs=tuple(inputs), outputs=tuple(outputs),
                         parameters={k: (kind, v) for k, (kind, v, _) in table.items()},
-                        default_step_size=STEP_SIZE, kernel=kernel,
+                        default_step_size=float(step_size), kernel=kernel,
                         units={**inputs, **outputs, **{k: unit for k, (_, _, unit) in table.items()}},
                         failures=FAILURES if invalid is None else {**FAILURES, 2: invalid},
                         input_range=dict(input_range or {}))
     return ZooPlant(plant=plant, outputs=tuple(controlled), description=description, nonlinearity=nonlinearity,
                     rest={**dict.fromkeys(outputs, 0.0), **(rest or {})}, travel=tuple(travel),
-                    drive_rms=tuple(drive_rms), response_rms=response_rms, low_hz=low_hz, doc=doc)
+                    drive_rms=tuple(drive_rms), response_rms=response_rms, low_hz=low_hz, doc=doc, kinds=kinds,
+                    pilot_hz=tuple(pilot_hz), linear_range=dict(linear_range or {}))

@@ -6,7 +6,15 @@ Each target is the response of a zoo plant to a drive made here, so an exact dri
 (best linear approximation ``H(f)`` from a pilot run of band-limited noise, Welch-averaged),
 the wanted response spectrum ``R(f)`` is inverted through it (regularised least squares,
 ``D = (H^H H + lambda I)^-1 H^H R``), the drive is faded in and out with half-cosines (0.5 s),
-played, and the response level is corrected over a few plays. Kinds:
+played, and the response level is corrected over a few plays. Where the plant declares its
+actuators' authority (``plant.input_range``), every drive played is clipped to it, so the known
+drives lie within the limits a run on the plant uses.
+
+A plant's target kinds are its :attr:`~dfid_fmi.zoo.ZooPlant.kinds` (kind -> spectrum; default
+``paper-like`` and ``broadband``, each with the spectrum of its name), their levels (RMS of
+each controlled output about its rest value) its :attr:`~dfid_fmi.zoo.ZooPlant.response_rms`,
+the targets are made at the plant's own step. Spectra (:data:`SPECTRA`; every one rises from
+the plant's ``low_hz`` with a half cosine to ``2·low_hz``):
 
 ``paper-like``
     Response content from the plant's ``low_hz`` to 3 Hz (amplitude falling as
@@ -15,9 +23,16 @@ played, and the response level is corrected over a few plays. Kinds:
 ``broadband``
     Response content from ``low_hz`` to 15 Hz (amplitude ``1/sqrt(1 + (f/4 Hz)^2)``, cosine
     roll-off 15 → 20 Hz): 30–50 % of the dynamic energy above 4 Hz, ~1 % above 16 Hz.
-
-Levels (RMS of each controlled output about its rest value) are the plant's
-:attr:`~dfid_fmi.zoo.ZooPlant.response_rms`.
+``road``
+    A road simulator's displacement target: content from ``low_hz`` (0.5 Hz on the road
+    simulators) to 20 Hz, amplitude ``1/sqrt(1 + (f/3 Hz)^2)``, cosine roll-off 20 → 25 Hz:
+    the body modes (1–2 Hz) and the wheel hop (10–15 Hz).
+``road-accel``
+    A road simulator's acceleration target: the same band (to 20 Hz, roll-off 20 → 25 Hz),
+    flat amplitude (body accelerations carry the wheel hop about as strongly as the body modes).
+``shaker``
+    A random vibration test: flat acceleration from ``low_hz`` (5 Hz on the shaker) to 450 Hz,
+    cosine roll-off 450 → 500 Hz.
 """
 
 from __future__ import annotations
@@ -28,13 +43,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DfidConfigError
+from ._base import DEFAULT_KINDS
 
-__all__ = ["ZooTargets", "zoo_targets", "TARGET_KINDS", "response_shape"]
+__all__ = ["ZooTargets", "zoo_targets", "TARGET_KINDS", "SPECTRA", "response_shape"]
 
-#: target kind -> (corner of the 1/sqrt(1 + (f/fc)^2) tilt, roll-off start, roll-off end) [Hz]
-TARGET_KINDS = {"paper-like": (1.0, 3.0, 3.8), "broadband": (4.0, 15.0, 20.0)}
+#: spectrum name -> (corner of the 1/sqrt(1 + (f/fc)^2) tilt, roll-off start, roll-off end) [Hz]
+SPECTRA = {"paper-like": (1.0, 3.0, 3.8), "broadband": (4.0, 15.0, 20.0), "road": (3.0, 20.0, 25.0),
+           "road-accel": (np.inf, 20.0, 25.0), "shaker": (np.inf, 450.0, 500.0)}
+#: the target kinds of a plant that declares none (kind -> its spectrum's entry of :data:`SPECTRA`)
+TARGET_KINDS = {kind: SPECTRA[spectrum] for kind, spectrum in DEFAULT_KINDS.items()}
 FADE_S = 0.5
-_PILOT_BAND_HZ = (0.1, 25.0)
 _NPERSEG = 4096
 _CACHE: dict = {}
 
@@ -79,13 +97,13 @@ class ZooTargets(Mapping):
         return len(self.targets)
 
 
-def response_shape(f, kind: str, low_hz: float) -> np.ndarray:
-    """Amplitude shape of a target kind's response spectrum at frequencies ``f`` [Hz].
+def response_shape(f, spectrum: str, low_hz: float) -> np.ndarray:
+    """Amplitude shape of a response spectrum (a key of :data:`SPECTRA`) at frequencies ``f`` [Hz].
 
-    Zero below ``low_hz``, a cosine rise to ``2·low_hz``, the kind's tilt, a cosine roll-off to
-    zero (see :data:`TARGET_KINDS`).
+    Zero below ``low_hz``, a cosine rise to ``2·low_hz``, the spectrum's tilt, a cosine roll-off
+    to zero (see :data:`SPECTRA`; the default target kinds are named after their spectra).
     """
-    fc, f1, f2 = TARGET_KINDS[kind]
+    fc, f1, f2 = SPECTRA[spectrum]
     f = np.asarray(f, dtype=np.float64)
     rise = np.clip((f - low_hz) / low_hz, 0.0, 1.0)
     fall = np.clip((f - f1) / (f2 - f1), 0.0, 1.0)
@@ -148,12 +166,21 @@ def _rms(x: np.ndarray) -> np.ndarray:
     return np.sqrt(np.mean(np.asarray(x, dtype=np.float64) ** 2, axis=0))
 
 
+def _within_range(zp, drive: np.ndarray) -> np.ndarray:
+    """``drive`` clipped to the plant's declared input range (unchanged for a plant that declares none)."""
+    if not zp.plant.input_range:
+        return drive
+    lo = np.array([zp.plant.input_range.get(name, (-np.inf, np.inf))[0] for name in zp.inputs], dtype=np.float64)
+    hi = np.array([zp.plant.input_range.get(name, (-np.inf, np.inf))[1] for name in zp.inputs], dtype=np.float64)
+    return np.ascontiguousarray(np.clip(drive, lo, hi))
+
+
 def _pilot_bla(zp, rig, n: int, rng) -> np.ndarray:
-    """Best linear approximation of the plant from a pilot run at ``zp.drive_rms``."""
-    lo, hi = _PILOT_BAND_HZ
+    """Best linear approximation of the plant from a pilot run at ``zp.drive_rms`` in ``zp.pilot_hz``."""
+    lo, hi = zp.pilot_hz
     step = rig.step_size
     u = np.fft.irfft(_band_noise(rng, n, len(zp.inputs), step, lambda f: ((f >= lo) & (f <= hi)) * 1.0), n=n, axis=0)
-    u = _fade(u * (np.asarray(zp.drive_rms) / _rms(u)), step)
+    u = _within_range(zp, _fade(u * (np.asarray(zp.drive_rms) / _rms(u)), step))
     rest = np.array([zp.rest[o] for o in zp.outputs])
     return best_linear_approximation(u, rig.play(u) - rest, step, n)
 
@@ -169,7 +196,7 @@ def _shaped(zp, rig, kind: str, h: np.ndarray, rng, n: int, max_plays: int = 8, 
     Returns ``(drive (K, M), response (K, P))`` of the last play (so they match exactly).
     """
     step = rig.step_size
-    shape = response_shape(np.fft.rfftfreq(n, step), kind, zp.low_hz)
+    shape = response_shape(np.fft.rfftfreq(n, step), zp.kinds[kind], zp.low_hz)
     r = _band_noise(rng, n, len(zp.outputs), step, lambda f: shape)
     want = np.asarray(zp.response_rms[kind], dtype=np.float64)
     r *= want / _rms(np.fft.irfft(r, n=n, axis=0))
@@ -178,7 +205,7 @@ def _shaped(zp, rig, kind: str, h: np.ndarray, rng, n: int, max_plays: int = 8, 
     band = shape > 0
     fine = band & (np.fft.rfftfreq(n, step) >= 4.0 / (_NPERSEG * step))   # >= 4 Welch bins
     for play in range(max_plays):
-        drive = _fade(np.fft.irfft(_inverse(h, r * gain, band), n=n, axis=0), step)
+        drive = _within_range(zp, _fade(np.fft.irfft(_inverse(h, r * gain, band), n=n, axis=0), step))
         response = rig.play(drive)
         ratio = want / _rms(response - rest)
         if play < relinearise:      # re-linearise in the band at this drive's level and spectrum
@@ -198,14 +225,16 @@ def zoo_targets(name: str, duration_s: float = 20.0, seed: int = 0) -> ZooTarget
     name : str
         Zoo plant name (a key of :data:`dfid_fmi.zoo.ZOO`).
     duration_s : float
-        Length of each target [s] (the plant's 1 ms step gives ``K = duration_s / 0.001`` rows).
+        Length of each target [s] (``K = duration_s / step`` rows at the plant's step:
+        20 000 at 1 ms).
     seed : int
         Reproducibility: the same seed gives the same drives and targets.
 
     Returns
     -------
     ZooTargets
-        Mapping ``"paper-like"``/``"broadband"`` -> target (K, P) [output units], with the exact
+        Mapping kind (the plant's :attr:`~dfid_fmi.zoo.ZooPlant.kinds`: ``"paper-like"`` and
+        ``"broadband"`` unless it declares its own) -> target (K, P) [output units], with the exact
         drives in ``.drives`` (K, M) [input units]: ``zoo_rig(name).play(drives[kind])`` returns
         ``targets[kind]`` bit for bit.
     """
@@ -220,10 +249,10 @@ def zoo_targets(name: str, duration_s: float = 20.0, seed: int = 0) -> ZooTarget
     key = (name, n, int(seed))
     if key not in _CACHE:
         rig = zoo_rig(name)
-        streams = np.random.SeedSequence([int(seed), 7]).spawn(1 + len(TARGET_KINDS))
+        streams = np.random.SeedSequence([int(seed), 7]).spawn(1 + len(zp.kinds))
         h = _pilot_bla(zp, rig, n, np.random.default_rng(streams[0]))
         made = {kind: _shaped(zp, rig, kind, h, n=n, rng=np.random.default_rng(s))
-                for kind, s in zip(TARGET_KINDS, streams[1:])}
+                for kind, s in zip(zp.kinds, streams[1:])}
         _CACHE[key] = made
     made = _CACHE[key]
     return ZooTargets(name=name, targets={k: v[1].copy() for k, v in made.items()},
