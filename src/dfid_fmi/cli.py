@@ -382,7 +382,7 @@ def _add_identify_parser(sub):
 
 def _add_run_parser(sub):
     from .identify import METHODS
-    from .identify.auto import EXCITATIONS
+    from .identify.auto import BUDGET_PER_INPUT_S, EXCITATIONS
     from .spec import IdentificationSpec
     from .io import DRIVE_FORMATS
     from .iterate import DEFAULT_LAW, LAWS
@@ -398,9 +398,9 @@ def _add_run_parser(sub):
     rp.add_argument("--identify-method", default="ls", choices=[m for m in METHODS if m != "linearize"],
                     help="identification method when no --model is given (default ls)")
     _ident = IdentificationSpec()
-    rp.add_argument("--identify-seconds", type=float, default=_ident.budget_s,
+    rp.add_argument("--identify-seconds", type=float, default=None,
                     help=f"rig time the identification may take: probe, pilot, excitation and validation (default "
-                         f"{_ident.budget_s:g} s)")
+                         f"{BUDGET_PER_INPUT_S:g} s per input)")
     rp.add_argument("--identify-excitation", default=_ident.excitation, choices=list(EXCITATIONS),
                     help=f"identification excitation (default {_ident.excitation}: the spectrum and level of the "
                          "drive the target needs, estimated through a low-level white pilot; white: band-limited "

@@ -296,8 +296,9 @@ class IdentificationSpec:
     duration_s : float, optional
         Excitation length [s] (default: 60 s with a given ``rms``; derived from the target,
         whatever fits ``budget_s`` of rig time).
-    budget_s : float
-        Rig time [s] a target-derived identification may take (probe, excitation, validation).
+    budget_s : float, optional
+        Rig time [s] a target-derived identification may take (probe, pilot, excitation, validation);
+        default :data:`~dfid_fmi.identify.auto.BUDGET_PER_INPUT_S` per input.
     excitation : {"test-level", "white"}
         A target-derived identification's excitation: noise with the spectrum and level of the drive the
         target needs (estimated through a low-level white pilot), or white noise in the target's band at the
@@ -312,7 +313,7 @@ class IdentificationSpec:
     rms: object = None
     band_hz: tuple | None = None
     duration_s: float | None = None
-    budget_s: float = 60.0
+    budget_s: float | None = None
     excitation: str = "test-level"
     n_taps: int | None = None
     epochs: int = 100
@@ -330,7 +331,7 @@ class IdentificationSpec:
                 _positive(r, "rms")
         object.__setattr__(self, "band_hz", None if self.band_hz is None else check_band(self.band_hz))
         _positive(self.duration_s, "duration_s", allow_none=True)
-        _positive(self.budget_s, "budget_s")
+        _positive(self.budget_s, "budget_s", allow_none=True)
         from .identify.auto import EXCITATIONS
 
         if self.excitation not in EXCITATIONS:

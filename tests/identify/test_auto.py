@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from dfid_fmi.errors import ExcitationError
-from dfid_fmi.identify.auto import check_excitation_level, model_for_target
+from dfid_fmi.identify.auto import (BUDGET_PER_INPUT_S, check_excitation_level, identification_budget_s,
+                                    model_for_target)
 from dfid_fmi.rig import PythonRig
 from dfid_fmi.rig.python_plants import linear_plant
 
@@ -65,18 +66,23 @@ def _chain(n):
     return PythonRig(linear_plant(a, b, c, inputs=[f"F{i}" for i in range(n)], outputs=[f"x{i}" for i in range(n)]))
 
 
-def test_mimo_identification_keeps_four_samples_per_unknown_within_the_budget(capsys):
+@pytest.mark.parametrize("excitation", ["test-level", "white"])
+def test_mimo_identification_keeps_four_samples_per_unknown_within_the_budget(capsys, excitation):
     """With M inputs the least-squares FIR has M·Q unknowns per output: Q is capped at a quarter of the
-    excitation's samples over M (and said), and the probe, excitation and validation fit in 60 s."""
+    excitation's samples over M (and said), and every play fits in the budget (60 s per input by default)."""
     rig = _Counting(_chain(4))
     k = 6000
     t = np.arange(k) * 1e-3
     target = 0.002 * np.sin(2 * np.pi * np.outer(t, [1.0, 1.3, 1.7, 2.1])) * np.sin(np.pi * t / t[-1])[:, None] ** 2
-    model = model_for_target(rig, target, progress=False)
-    samples = int(round(model.info["duration_s"] / 1e-3))
+    model = model_for_target(rig, target, progress=False, excitation=excitation, budget_s=60.0)
+    samples = int(round(model.info["auto"]["duration_s"] / 1e-3))
     assert 4 * model.n_taps * 4 <= samples + 4 * 4            # M·Q <= samples / 4
     assert rig.samples * 1e-3 <= 60.0 + 1e-9
     assert "support an FIR" in capsys.readouterr().err          # the cap is said
+    rig.samples = 0
+    model = model_for_target(rig, target, progress=False, excitation=excitation)
+    assert model.info["auto"]["budget_s"] == identification_budget_s(4) == 4 * BUDGET_PER_INPUT_S
+    assert rig.samples * 1e-3 <= model.info["auto"]["budget_s"] + 1e-9
 
 
 def test_identification_measures_the_mean_a_rectifying_plant_makes(tmp_path):
@@ -106,7 +112,7 @@ def test_a_level_pilot_corrects_a_gain_the_linearization_at_rest_misjudges(capsy
 
     rig = _Counting(zoo_rig("friction"))
     target = zoo_targets("friction", duration_s=10.0)["paper-like"]
-    model = model_for_target(rig, target, progress=False)
+    model = model_for_target(rig, target, progress=False, excitation="white")
     ratio = model.info["auto"]["pilot_ratio"]
     assert ratio > 2.0, ratio                         # measured: 4.3; the identification record then 0.80
     assert "level pilot's response rms is" in capsys.readouterr().err
@@ -123,7 +129,7 @@ def test_the_pilot_keeps_a_level_that_is_right_and_is_the_validation_record():
             return super().play(drive)
 
     rig = Recording(_oscillator(1.0))
-    model = model_for_target(rig, _target(), duration_s=8.0, progress=False)
+    model = model_for_target(rig, _target(), duration_s=8.0, progress=False, excitation="white")
     ratio = model.info["auto"]["pilot_ratio"]
     assert 0.5 <= ratio <= 2.0, ratio
     played = [d for d in rig.drives if np.any(d)]
@@ -131,7 +137,7 @@ def test_the_pilot_keeps_a_level_that_is_right_and_is_the_validation_record():
     assert np.isfinite(model.quality["fresh"])
 
 
-def test_a_white_pilot_with_low_coherence_brings_an_excitation_shaped_like_the_needed_drive(capsys, tmp_path):
+def test_a_white_identification_with_low_coherence_brings_an_excitation_shaped_like_the_needed_drive(capsys, tmp_path):
     """The zoo's pad quarter car: white pad motion up to 35 Hz jacks the asymmetric damper, so the deflection is
     mostly not linear in it; the identification then uses noise with the spectrum of the drive the target needs
     (estimated through the pilot), and keeps the pilot's record for the laws that refit on records."""
@@ -142,7 +148,7 @@ def test_a_white_pilot_with_low_coherence_brings_an_excitation_shaped_like_the_n
 
     rig = _Counting(zoo_rig("quarter-car-pad"))
     target = zoo_targets("quarter-car-pad", duration_s=20.0)["broadband"]     # 10 s: coherence 0.77, no gate
-    model = model_for_target(rig, target, progress=False)
+    model = model_for_target(rig, target, progress=False, excitation="white")
     auto = model.info["auto"]
     assert auto["pilot_coherence"] < COHERENCE_GATE and auto["excitation"] == "drive-shaped", auto
     assert "shaped like the drive the target needs" in capsys.readouterr().err
@@ -165,7 +171,7 @@ def test_a_white_pilot_with_low_coherence_brings_an_excitation_shaped_like_the_n
 
 
 def test_a_shaped_excitation_that_makes_the_rig_fail_is_retried_at_half_the_level(capsys):
-    """As the white one is: the pad quarter car's drive-shaped excitation (the longest drive it is played, 24 450
+    """With white identification, as the white one is: the pad quarter car's drive-shaped excitation (the longest drive it is played, 24 450
     rows) fails on its first play; the identification plays it again at half the level, and says so."""
     from dfid_fmi.errors import StepError
     from dfid_fmi.zoo import zoo_rig, zoo_targets
@@ -181,8 +187,68 @@ def test_a_shaped_excitation_that_makes_the_rig_fail_is_retried_at_half_the_leve
 
     rig = FailsOnTheFirstLongDrive(zoo_rig("quarter-car-pad"))
     target = zoo_targets("quarter-car-pad", duration_s=20.0)["broadband"]
-    model = model_for_target(rig, target, progress=True)
+    model = model_for_target(rig, target, progress=True, excitation="white")
     auto = model.info["auto"]
     assert auto["excitation"] == "drive-shaped" and auto["retries"] == 1, auto
     assert rig.failed is not None and np.array_equal(model.data[0], 0.5 * rig.failed)
     assert "retrying at half the level" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- identification at the test's level
+
+def test_the_test_level_excitation_has_the_spectrum_and_level_of_the_needed_drive(capsys):
+    """The default identification: the excitation's spectrum follows the exact drive's (the drive that makes
+    the target), its RMS is within the level match of the exact drive's, the validation record is played first
+    (and not twice), and everything fits the budget."""
+    from dfid_fmi.identify.auto import LEVEL_MATCH
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    class Recording(_Counting):
+        def play(self, drive):
+            self.drives = getattr(self, "drives", []) + [np.array(drive)]
+            return super().play(drive)
+
+    zt = zoo_targets("valve", duration_s=20.0)
+    rig = Recording(zoo_rig("valve"))
+    model = model_for_target(rig, zt["paper-like"], progress=True)
+    assert model.info["auto"]["excitation"] == "test-level"
+    err = capsys.readouterr().err
+    assert "estimates the drive the target needs" in err and "predicts the fresh validation record" in err
+    exact, u = zt.drives["paper-like"][:, 0], model.data[0][:, 0]
+    h = rig.step_size
+
+    def band_shares(x):                     # energy share in 0-1, 1-2, 2-4, 4-8 Hz
+        p = np.abs(np.fft.rfft(x - x.mean())) ** 2
+        f = np.fft.rfftfreq(x.size, h)
+        return np.array([p[(f >= a) & (f < b)].sum() for a, b in ((0, 1), (1, 2), (2, 4), (4, 8))]) / p.sum()
+
+    np.testing.assert_allclose(band_shares(u), band_shares(exact), atol=0.1)
+    on = u != 0
+    ratio = np.sqrt(np.mean(u[on] ** 2)) / np.sqrt(np.mean(exact ** 2))
+    assert 1 / (1.5 * LEVEL_MATCH) < ratio < 1.5 * LEVEL_MATCH, ratio
+    played = [d for d in rig.drives if np.any(d)]
+    assert not any(np.array_equal(a, b) for i, a in enumerate(played) for b in played[i + 1:])   # none twice
+    main = next(i for i, d in enumerate(played) if np.array_equal(d, model.data[0]))
+    assert main == len(played) - 1 and played[main - 1].shape[0] < u.size / 2   # the validation record came first
+    assert rig.samples * h <= model.info["auto"]["budget_s"] + 1e-9
+
+
+def test_the_test_level_excitation_is_rescaled_when_the_pilot_misjudges_the_gain(capsys):
+    """The friction carriage sticks at the low-level pilot (its gain looks small), so the pilot's inverse asks for
+    too much drive; the validation record, played first, measures the response's level and the excitation is
+    scaled to the target's."""
+    from dfid_fmi.identify.auto import LEVEL_MATCH
+    from dfid_fmi.identify.narx import identification_data
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    rig = _Counting(zoo_rig("friction"))
+    target = zoo_targets("friction", duration_s=10.0)["paper-like"]
+    model = model_for_target(rig, target, progress=True)
+    auto = model.info["auto"]
+    ratio, scale = auto["level_ratio"], auto["level_scale"]
+    if scale != 1.0:
+        assert not 1 / LEVEL_MATCH <= ratio <= LEVEL_MATCH and "the excitation plays at" in capsys.readouterr().err
+    _, y = identification_data(rig.rig, model)
+    got = np.sqrt(np.mean((y - model.operating_point) ** 2)) / auto["target_response_rms"]
+    assert 1 / 1.6 < got < 1.6, (got, ratio, scale)
+    assert rig.samples * rig.step_size <= auto["budget_s"] + 1e-9

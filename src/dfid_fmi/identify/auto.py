@@ -11,7 +11,8 @@ from .excitation import band_limited_noise
 from .identify import _noise_maker, _rms_per_input, identify
 from .linearize import numeric_linearization
 
-__all__ = ["target_band_hz", "model_for_target", "check_excitation_level", "input_scale", "LEVEL_RANGE", "EXCITATIONS"]
+__all__ = ["target_band_hz", "model_for_target", "check_excitation_level", "input_scale", "LEVEL_RANGE", "EXCITATIONS",
+           "identification_budget_s", "BUDGET_PER_INPUT_S"]
 
 
 def target_band_hz(target, step_size: float, energy_share: float = 0.999, margin: float = 2.0):
@@ -44,6 +45,16 @@ def _memory_taps(pulse: np.ndarray, floor: float = 1e-4, lo: int = 64, hi: int =
     return int(np.clip(int(1.25 * (above[-1] + 1)), lo, hi))
 
 
+#: rig time [s] per input a target-derived identification may take by default
+BUDGET_PER_INPUT_S = 60.0
+
+
+def identification_budget_s(n_inputs: int, budget_s: float | None = None) -> float:
+    """The rig time [s] a target-derived identification may take: ``budget_s``, or :data:`BUDGET_PER_INPUT_S`
+    per input (each input's paths need their share of the record)."""
+    return float(budget_s) if budget_s is not None else BUDGET_PER_INPUT_S * int(n_inputs)
+
+
 #: excitation kinds of :func:`model_for_target`
 EXCITATIONS = ("test-level", "white")
 #: the test-level identification's white pilot plays at this fraction of the level that would make the linearized
@@ -53,7 +64,7 @@ PILOT_LEVEL = 0.3
 
 def model_for_target(rig, target, *, method: str = "ls", duration_s: float | None = None, seed: int = 0,
                      n_taps: int | None = None, progress: bool = True, max_retries: int = 6,
-                     budget_s: float = 60.0, limits=None, excitation: str = "test-level"):
+                     budget_s: float | None = None, limits=None, excitation: str = "test-level"):
     """Identify a linear model whose excitation is chosen from the target.
 
     ``excitation="test-level"`` (the default): the model is identified at the test's level and spectrum,
@@ -93,6 +104,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     """
     if excitation not in EXCITATIONS:
         raise DfidConfigError(f"excitation must be one of {list(EXCITATIONS)}, got {excitation!r}", field="excitation")
+    budget_s = identification_budget_s(len(rig.inputs), budget_s)
     target = np.asarray(target, dtype=np.float64)
     target = target[:, None] if target.ndim == 1 else target
     from ..iterate.limits import DriveLimits
@@ -194,6 +206,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
                 print("identify: the rig failed, retrying at half the level", file=sys.stderr, flush=True)
             continue
         model.info["auto"] = {"band_hz": list(band), "rms": np.atleast_1d(rms * level).tolist(), "n_taps": q,
+                              "duration_s": duration_s, "budget_s": budget_s,
                               "target_response_rms": want, "retries": attempt, "pilot_ratio": pilot_ratio,
                               "pilot_coherence": coh,
                               "excitation": "band-limited white" if shaped is None else "drive-shaped"}
@@ -435,9 +448,13 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
     rest = pulse.operating_point if pulse.info.get("at_rest") else None
     fixed = duration_s is not None
     if not fixed:                    # excitation + its silent tail + pilot (1/4) + validation (1/4), these two untailed
-        duration_s = max(10.0, (budget_s - probe_s - q * h) / 1.5)
-        duration_s = max(10.0, (budget_s - probe_s - min(q, _cap(duration_s, h, m_n)) * h) / 1.5)
+        q_fit = q
+        for _ in range(3):           # the tail is rig time too: shorter taps leave more excitation
+            duration_s = max(10.0, (budget_s - probe_s - q_fit * h) / 1.5)
+            q_fit = min(q, _cap(duration_s, h, m_n))
     q = _capped(q, _cap(duration_s, h, m_n), duration_s, h)
+    if not fixed:                    # the taps settled: the excitation takes what they leave
+        duration_s = max(10.0, (budget_s - probe_s - q * h) / 1.5 - 2 * h)     # less the records' rounding
     dev_t = target - (rest if rest is not None else rig.play(np.zeros((target.shape[0], m_n))))
     dev_t = dev_t - dev_t.mean(axis=0)
     pilot, response = _pilot(rig, PILOT_LEVEL * np.atleast_1d(rms), band, duration_s / 4, q, seed + 2, limits)
@@ -475,6 +492,7 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
                 print("identify: the rig failed, retrying at half the level", file=sys.stderr, flush=True)
             continue
         model.info["auto"] = {"band_hz": list(band), "rms": (d_rms * level * scale).tolist(), "n_taps": q,
+                              "duration_s": duration_s, "budget_s": budget_s,
                               "target_response_rms": want, "retries": attempt, "pilot_level": PILOT_LEVEL,
                               "excitation": "test-level", "level_ratio": ratio, "level_scale": scale,
                               "limits": None if limits is None else limits.describe()}
