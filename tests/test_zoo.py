@@ -10,6 +10,8 @@ from dfid_fmi.targets import band_energy_shares
 from dfid_fmi.zoo import TARGET_KINDS, ZOO, ZooTargets, zoo_rig, zoo_targets
 
 NAMES = sorted(ZOO)
+#: the plants with the default target kinds (paper-like, broadband); the lab plants: tests/test_zoo_labs.py
+CLASSIC = sorted(n for n, zp in ZOO.items() if set(zp.kinds) == set(TARGET_KINDS))
 NONLINEAR = [n for n in NAMES if not ZOO[n].linear]
 H = 0.001
 
@@ -31,7 +33,8 @@ def test_registry_holds_the_nine_families():
         assert zp.name == name
         assert len(zp.outputs) == len(zp.inputs) and set(zp.outputs) <= set(zp.plant.outputs)
         assert set(zp.rest) == set(zp.plant.outputs)
-        assert set(zp.response_rms) == set(TARGET_KINDS) and zp.plant.default_step_size == H
+        assert set(zp.response_rms) == set(zp.kinds) and zp.plant.default_step_size == zp.step_size
+    assert len(CLASSIC) == 9 and all(ZOO[n].step_size == H for n in CLASSIC)
     assert ZOO["coupled-2x2"].inputs == ("F1", "F2")
 
 
@@ -54,7 +57,7 @@ def test_units_and_docs_for_every_channel_and_parameter(name):
     assert {1, 2} <= set(plant.failures)
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", CLASSIC)
 def test_targets_are_reproduced_bit_exactly_by_their_drives(name):
     zp = ZOO[name]
     tg = zoo_targets(name)
@@ -90,7 +93,7 @@ def test_targets_depend_on_the_seed_and_check_the_name():
         zoo_targets("no-such-plant")
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", CLASSIC)
 def test_band_shares(name):
     tg = zoo_targets(name)
     paper = band_energy_shares(tg["paper-like"], H, edges_hz=(0, 4, 8, 32)).to_numpy()
@@ -99,7 +102,7 @@ def test_band_shares(name):
     assert broad[1:].sum() >= 0.25 and broad[2] >= 0.08 and broad[3] < 0.005   # content to 15–20 Hz
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", CLASSIC)
 def test_nonlinear_at_the_target_level(name):
     tg = zoo_targets(name)
     rig = zoo_rig(name)

@@ -9,13 +9,16 @@ jitted function pickles into the cache key with a new id in every process), and 
 source file of the function it caches. So :func:`plant_kernel` builds, for every plant, its own
 ``njit(cache=True)`` player, here, whose jitted functions are *globals* of a namespace of its own,
 and which closes over one string: a digest of the source files of the jitted functions it calls by
-their global names, and of those they call (the plant module, and ``damper.py`` for the quarter
-car). The digest is part of numba's cache key, so an edit to any of those files recompiles the
-player, and an edit to this module too (numba checks this file: the player's code lives here).
+their global names, and of those they call (the plant module, ``damper.py`` for the quarter
+car, ``_roadcorner.py`` and ``_hydraulic.py`` for the road simulators and the flow actuator:
+plant modules import the jitted functions they call by name, so that the digest finds them). The
+digest is part of numba's cache key, so an edit to any of those files recompiles the player, and
+an edit to this module too (numba checks this file: the player's code lives here).
 The cache files are ``zoo/__pycache__/_base.play_<module>-<line>.py3*.nbi`` / ``.nbc``.
 A cached player compiles its callees only when it is itself compiled; a *cached* callee that calls
 a jitted function of another module would be loaded stale then, so such callees are not cached
-(``quartercar._suspension``, ``_deriv``, ``_output``).
+(``quartercar._suspension``, ``_deriv``, ``_output``; the functions of ``_roadcorner.py``, and of the
+road simulators and the flow actuator).
 """
 
 from __future__ import annotations

@@ -7,17 +7,20 @@ fixture) against a specimen spring ``kload``, fed by a small servo-valve: the ra
 is small for the test, so the tests drive the valve into saturation (unlike the ``valve`` plant,
 whose valve is sized for its targets). The critically lapped 4-way valve meters the flow by the
 orifice law ``Q = kv·xs·sqrt(dp)``, ``kv = Qn/sqrt(dpn/2)`` (the square root regularised below
-``dpe``): at full spool the piston speed is limited to about ``kv·sqrt(pS/2)/A`` (0.16 m/s
-unloaded, less under load). The spool follows its command with the time constant ``tauv``, the
-command clipped to the spool stroke (±1) and the spool speed to ``rmax``. The chamber pressures
-obey oil compressibility ``dp/dt = beta/V·(Q - A·v - Cl·(pA - pB))`` with ``V = V0 ± A·x``
-(``Cl``: cross-port leakage); stiff end stops ``kstop`` act beyond ``±stroke``. The rod seals
+``dpe``): at full spool the piston speed is limited to about ``kv·sqrt(pS/2)/A`` (0.21 m/s
+unloaded, less under load; up to ``kv·sqrt(pS - pT)/A`` under an overrunning load), and the
+force to ``A·pS`` (10.5 kN: 21 mm on the specimen). The spool follows its command with the
+time constant ``tauv``, the command clipped to the spool stroke (±1) and the spool speed to
+``rmax``. The chamber pressures obey oil compressibility
+``dp/dt = beta/V·(Q - A·v - Cl·(pA - pB))`` with ``V = V0 ± A·x`` (``Cl``: cross-port
+leakage); stiff end stops ``kstop`` act beyond ``±stroke``. The rod seals
 add Coulomb friction ``Fc·tanh(v/veps)`` (smoothed over ``veps`` at zero speed) and a little
 viscous friction ``bv·v``. The controller is a proportional displacement loop with dynamic
 delta-p feedback, ``cmd = Kp·(u - x) - Kdp·(dp - dpl)``, ``dpl`` the load pressure
-``dp = pA - pB`` low-passed over ``taudp``. Small-signal oil-column + specimen resonance ≈ 30 Hz,
-position-loop bandwidth ≈ 6 Hz, and the friction holds the piston within about
-``Fc/(Kp·A·pS/2)`` of small commands. At rest ``x = 0``, ``pA = pB = (pS + pT)/2``, the spool
+``dp = pA - pB`` low-passed over ``taudp``. Oil-column + specimen resonance
+``sqrt((2·beta·A^2/V0 + kload)/m)/(2 pi)`` ≈ 38 Hz; the loop's phase passes -90° at about
+18 Hz; the friction makes the piston stick at every reversal until the load pressure has
+changed by ``2·Fc/A`` (16 bar). At rest ``x = 0``, ``pA = pB = (pS + pT)/2``, the spool
 centred; zero setpoint keeps it there. Setpoint and displacement in mm, the model in SI.
 
 Channels
@@ -35,12 +38,12 @@ at mid stroke (1.5e-4), ``beta [Pa]`` effective bulk modulus (1.2e9), ``pS [Pa]`
 (2.1e7), ``pT [Pa]`` tank pressure (0), ``Qn [m3/s]`` rated valve flow (6.0e-5, 3.6 l/min),
 ``dpn [Pa]`` rated valve drop (7.0e6), ``dpe [Pa]`` orifice regularisation drop (1.0e5),
 ``Cl [m3/(s*Pa)]`` cross-port leakage (2.0e-13), ``tauv [s]`` spool time constant (0.005),
-``rmax [1/s]`` spool rate limit (100), ``Kp [1/m]`` displacement gain (250), ``Kdp [1/Pa]``
+``rmax [1/s]`` spool rate limit (100), ``Kp [1/m]`` displacement gain (400), ``Kdp [1/Pa]``
 delta-p gain (1.0e-7), ``taudp [s]`` delta-p washout time constant (0.05), ``kload [N/m]``
 specimen stiffness (5.0e5), ``Fc [N]`` Coulomb seal friction (400), ``veps [m/s]`` zero-speed
 smoothing velocity (0.002), ``bv [N*s/m]`` viscous friction (800), ``stroke [m]`` half stroke
 to the end stops (0.05), ``kstop [N/m]`` end-stop stiffness (5.0e7), ``nSubSteps [1]`` RK4
-sub-steps per 1 ms step (4).
+sub-steps per 1 ms step (2).
 """
 
 from __future__ import annotations
@@ -56,14 +59,15 @@ __all__ = ["FLOW_ACTUATOR"]
 _PARAMETERS = {
     "m": (80.0, "kg"), "A": (5.0e-4, "m2"), "V0": (1.5e-4, "m3"), "beta": (1.2e9, "Pa"), "pS": (2.1e7, "Pa"),
     "pT": (0.0, "Pa"), "Qn": (6.0e-5, "m3/s"), "dpn": (7.0e6, "Pa"), "dpe": (1.0e5, "Pa"),
-    "Cl": (2.0e-13, "m3/(s*Pa)"), "tauv": (0.005, "s"), "rmax": (100.0, "1/s"), "Kp": (250.0, "1/m"),
+    "Cl": (2.0e-13, "m3/(s*Pa)"), "tauv": (0.005, "s"), "rmax": (100.0, "1/s"), "Kp": (400.0, "1/m"),
     "Kdp": (1.0e-7, "1/Pa"), "taudp": (0.05, "s"), "kload": (5.0e5, "N/m"), "Fc": (400.0, "N"),
     "veps": (0.002, "m/s"), "bv": (800.0, "N*s/m"), "stroke": (0.05, "m"), "kstop": (5.0e7, "N/m"),
 }
 _KV = len(_PARAMETERS)          # the valve flow gain, derived, in p
 
 
-# Not cached: calls the jitted functions of _hydraulic.py (see dfid_fmi.zoo._base).
+# Not cached (nor are the other functions of the plant): _deriv calls the jitted functions of _hydraulic.py
+# (see dfid_fmi.zoo._base).
 @numba.njit
 def _friction(v, p):
     return p[16] * np.tanh(v / p[17]) + p[18] * v
@@ -99,7 +103,7 @@ def _output(x, u, p, y):
 
 
 def _valid(q):
-    """True for physical parameters (supply above tank, volumes beyond the stroke, positive gains and time constants)."""
+    """True for physical parameters (supply above tank, volumes beyond the stroke, positive gains, time constants)."""
     m, A, V0, beta, pS, pT, Qn, dpn, dpe, Cl, tauv, rmax = q[:12]
     return bool(m > 0 and A > 0 and V0 > A * q[19] and beta > 0 and pS > pT and Qn > 0 and dpn > 0 and dpe > 0
                 and Cl >= 0 and tauv > 0 and rmax > 0 and q[14] > 0 and q[17] > 0 and q[19] > 0)
@@ -116,11 +120,11 @@ _kernel = plant_kernel(_deriv, _output, _at_rest, _valid, lambda q: with_derived
 FLOW_ACTUATOR = zoo_plant(
     "flow-actuator", _kernel, __doc__,
     inputs={"u": "mm"}, outputs={"x": "mm", "v": "mm/s", "dp": "bar", "spool": "1", "cmd": "1", "Ff": "N"},
-    controlled=("x",), parameters=_PARAMETERS, n_sub=4,
+    controlled=("x",), parameters=_PARAMETERS, n_sub=2,
     description="flow-limited servo-hydraulic actuator with seal friction: setpoint u [mm] -> displacement x [mm]",
     nonlinearity="valve flow saturation at the test level (small valve), orifice law, oil compressibility, "
                  "Coulomb + viscous seal friction",
-    travel=(40.0,), drive_rms=(1.0,), response_rms={"mild": (1.0,), "active": (2.0,)},
+    travel=(40.0,), drive_rms=(1.0,), response_rms={"mild": (1.2,), "active": (1.6,)},
     kinds={"mild": "broadband", "active": "broadband"}, low_hz=0.5, input_range={"u": (-40.0, 40.0)},
     linear_range={"cmd": (-1.0, 1.0)},
 )

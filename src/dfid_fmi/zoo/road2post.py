@@ -7,14 +7,16 @@ pads of two servo-hydraulic posts. Each post is an equal-area actuator of piston
 (moving mass ``mp``: piston, rod and pad; seal friction ``bp``) fed by a critically lapped
 servo-valve: the orifice law ``Q = kv·xs·sqrt(dp)`` with ``kv = Qn/sqrt(dpn/2)`` (rated flow
 ``Qn`` at the valve drop ``dpn``; the square root regularised below ``dpe``), so the flow, and
-the post's speed, saturates at full spool (about 0.9 m/s at rest loads). The spool follows its
-command with the time constant ``tauv``, its command clipped to the spool stroke (±1) and its
-speed to ``rmax``. Chamber pressures obey the oil column's compressibility
-``dp/dt = beta/V·(Q - A·v)`` with ``V = V0 ± A·x`` (oil-column resonance of the bare post about
-55 Hz); stiff end stops (``kstop``) act beyond ``±stroke``. Each post runs an inner displacement
-loop on its setpoint with dynamic delta-p feedback: ``cmd = Kp·(u - x) - Kdp·(dp - dpl)``,
-``dpl`` the load pressure ``dp = pA - pB`` low-passed over ``taudp`` (so the static load
-pressure gives no droop). On each pad a tyre (stiffness ``kt``, damping ``ct``) carries the
+the post's speed, saturates at full spool (about 2 m/s at the rest loads). The spool follows
+its command with the time constant ``tauv``, its command clipped to the spool stroke (±1) and
+its speed to ``rmax``. Chamber pressures obey the oil column's compressibility
+``dp/dt = beta/V·(Q - A·v)`` with ``V = V0 ± A·x`` (oil column of the bare post
+``sqrt(2·beta·A^2/(V0·mp))/(2 pi)`` = 60 Hz); stiff end stops (``kstop``) act beyond
+``±stroke``. Each post runs an inner displacement loop on its setpoint with dynamic delta-p
+feedback: ``cmd = Kp·(u - x) - Kdp·(dp - dpl)``, ``dpl`` the load pressure ``dp = pA - pB``
+low-passed over ``taudp`` (so the static load pressure gives no droop); the loop's modes are
+at ≈ 31 Hz (ζ ≈ 0.5) and 79 Hz (ζ ≈ 0.19), the post following its setpoint within ±15 % in
+gain to 30 Hz. On each pad a tyre (stiffness ``kt``, damping ``ct``) carries the
 wheel (mass ``mwf`` front, ``mwr`` rear); it pushes only: the tyre force is
 ``max(0, Ft0 + kt·(x - zw) + ct·(v - vw))`` while the static deflection is not used up, and zero
 when the wheel has left the pad (``Ft0`` the static tyre load). The suspension between wheel and
@@ -23,8 +25,8 @@ compression (compression coefficients ``ccf``, ``ccr``; change-over over ``vs``,
 ``vk`` with slope ratio ``rh``) and quadratic bump stops (``kb``) beyond the jounce gap ``gb`` and the
 rebound gap ``gr``. The body (mass ``ms``, pitch inertia ``J``; the centre of gravity ``a``
 behind the front axle and ``b`` in front of the rear one) couples the two corners: corner
-displacements ``z - a·theta`` (front) and ``z + b·theta`` (rear). Body bounce ≈ 1.3 Hz, pitch
-≈ 1.5 Hz, wheel hop ≈ 13 Hz. The controlled outputs are the body's vertical accelerations above
+displacements ``z - a·theta`` (front) and ``z + b·theta`` (rear). Body bounce and pitch (coupled)
+≈ 1.4 and 1.6 Hz, wheel hop ≈ 13 Hz. The controlled outputs are the body's vertical accelerations above
 the front and the rear axle (acceleration control, as on a road simulator reproducing measured
 body accelerations); the drives are the posts' displacement setpoints. Every displacement is
 measured from the static equilibrium (the body on its static tyre and spring deflections, the
@@ -73,7 +75,9 @@ import numpy as np
 
 from . import _roadcorner as rc
 from ._base import plant_kernel, zoo_plant
-from ._roadcorner import CORNER0, CORNER_PARAMS, CORNER_STATES, G, SHARED
+# the jitted functions by their names: the player's cache key follows their source file (see dfid_fmi.zoo._base)
+from ._roadcorner import (CORNER0, CORNER_PARAMS, CORNER_STATES, SHARED, G, command, corner_deriv, suspension_force,
+                          tyre_force)
 
 __all__ = ["ROAD_2POST"]
 
@@ -110,21 +114,23 @@ def _valid(q):
     return rc.valid_shared(q) and all(v > 0 for v in q[_V:_V + 6])
 
 
+# Not cached (nor are _deriv and _output): they call the jitted functions of _roadcorner.py (see
+# dfid_fmi.zoo._base).
 @numba.njit
 def _forces(x, p):
     """Suspension forces on the body (front, rear) and tyre forces (front, rear) [N]."""
     a, b = p[_BODY + 2], p[_BODY + 3]
     z, vz, th, om = x[_OB], x[_OB + 1], x[_OB + 2], x[_OB + 3]
-    fsf = rc.suspension_force(z - a * th - x[_OF + 6], vz - a * om - x[_OF + 7], p, _CF)
-    fsr = rc.suspension_force(z + b * th - x[_OR + 6], vz + b * om - x[_OR + 7], p, _CR)
-    return fsf, fsr, rc.tyre_force(x, _OF, p, _CF), rc.tyre_force(x, _OR, p, _CR)
+    fsf = suspension_force(z - a * th - x[_OF + 6], vz - a * om - x[_OF + 7], p, _CF)
+    fsr = suspension_force(z + b * th - x[_OR + 6], vz + b * om - x[_OR + 7], p, _CR)
+    return fsf, fsr, tyre_force(x, _OF, p, _CF), tyre_force(x, _OR, p, _CR)
 
 
 @numba.njit
 def _deriv(x, u, p, dx):
     fsf, fsr, ftf, ftr = _forces(x, p)
-    rc.corner_deriv(x, _OF, u[0], fsf, ftf, p, _CF, dx)
-    rc.corner_deriv(x, _OR, u[1], fsr, ftr, p, _CR, dx)
+    corner_deriv(x, _OF, u[0], fsf, ftf, p, _CF, dx)
+    corner_deriv(x, _OR, u[1], fsr, ftr, p, _CR, dx)
     ms, J, a, b = p[_BODY], p[_BODY + 1], p[_BODY + 2], p[_BODY + 3]
     dx[_OB] = x[_OB + 1]
     dx[_OB + 1] = (fsf + fsr) / ms
@@ -146,8 +152,8 @@ def _output(x, u, p, y):
     y[5] = ftr
     y[6] = 1e3 * x[_OF + 6]
     y[7] = 1e3 * x[_OR + 6]
-    y[8] = rc.command(x, _OF, u[0], p)
-    y[9] = rc.command(x, _OR, u[1], p)
+    y[8] = command(x, _OF, u[0], p)
+    y[9] = command(x, _OR, u[1], p)
     y[10] = x[_OF + 4]
     y[11] = x[_OR + 4]
     y[12] = 1e3 * x[_OB]

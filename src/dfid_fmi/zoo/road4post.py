@@ -75,7 +75,9 @@ import numpy as np
 
 from . import _roadcorner as rc
 from ._base import plant_kernel, zoo_plant
-from ._roadcorner import CORNER0, CORNER_PARAMS, CORNER_STATES, G, SHARED
+# the jitted functions by their names: the player's cache key follows their source file (see dfid_fmi.zoo._base)
+from ._roadcorner import (CORNER0, CORNER_PARAMS, CORNER_STATES, SHARED, G, command, corner_deriv, suspension_force,
+                          tyre_force)
 
 __all__ = ["ROAD_4POST"]
 
@@ -112,6 +114,8 @@ def _valid(q):
     return rc.valid_shared(q) and all(v > 0 for v in q[_V:_V + 8])
 
 
+# Not cached (nor are _deriv and _output): they call the jitted functions of _roadcorner.py (see
+# dfid_fmi.zoo._base).
 @numba.njit
 def _forces(x, p, fs, ft):
     """Suspension forces on the body (upwards, anti-roll bars included) and tyre forces [N], per corner."""
@@ -123,8 +127,8 @@ def _forces(x, p, fs, ft):
         yi = half if i % 2 == 0 else -half
         o, c = i * CORNER_STATES, CORNER0 + i * CORNER_PARAMS
         d[i] = z + xi * th + yi * ph - x[o + 6]
-        fs[i] = rc.suspension_force(d[i], vz + xi * om + yi * oph - x[o + 7], p, c)
-        ft[i] = rc.tyre_force(x, o, p, c)
+        fs[i] = suspension_force(d[i], vz + xi * om + yi * oph - x[o + 7], p, c)
+        ft[i] = tyre_force(x, o, p, c)
     front = p[_BODY + 6] * (d[0] - d[1])
     rear = p[_BODY + 7] * (d[2] - d[3])
     fs[0] -= front
@@ -148,7 +152,7 @@ def _deriv(x, u, p, dx):
     fs, ft = np.empty(4), np.empty(4)
     _forces(x, p, fs, ft)
     for i in range(4):
-        rc.corner_deriv(x, i * CORNER_STATES, u[i], fs[i], ft[i], p, CORNER0 + i * CORNER_PARAMS, dx)
+        corner_deriv(x, i * CORNER_STATES, u[i], fs[i], ft[i], p, CORNER0 + i * CORNER_PARAMS, dx)
     heave, pitch, roll = _body(fs, p)
     dx[_OB] = x[_OB + 1]
     dx[_OB + 1] = heave
@@ -167,7 +171,7 @@ def _output(x, u, p, y):
         y[i] = 1e3 * x[o + 6]
         y[4 + i] = 1e3 * x[o]
         y[8 + i] = ft[i]
-        y[12 + i] = rc.command(x, o, u[i], p)
+        y[12 + i] = command(x, o, u[i], p)
         y[16 + i] = x[o + 4]
     y[20] = 1e3 * x[_OB]
     y[21] = x[_OB + 2]
