@@ -545,11 +545,13 @@ def _limited(u, limits, rig):
     return u if limits is None else np.ascontiguousarray(limits.project(u, rig.inputs, rig.step_size))
 
 
-def _mimo_drive_shape(u, y, target_dev, h: float, band, rel_reg: float = 1e-3):
+def _mimo_drive_shape(u, y, target_dev, h: float, band, rel_reg: float = 1e-3, floor: float = 1e-3):
     """Per input, the power spectrum of the drive the target needs and its RMS: ``diag(H⁺ S_tt H⁺ᴴ)`` with the
     pilot's H1 ``H = S_yu S_uu⁻¹`` (Welch, coarse: the pilot is short) and its Tikhonov inverse
     ``H⁺ = (HᴴH + λI)⁻¹Hᴴ`` (λ = ``rel_reg`` × the largest σ² in the band), ``S_tt`` the target's spectral matrix
-    (interpolated onto the pilot's grid), zero at DC and outside the band, smoothed over 0.5 Hz.
+    (interpolated onto the pilot's grid), zero at DC and outside the band, smoothed over 0.5 Hz and floored at
+    ``floor`` of its peak inside the band (every frequency of the band is measured: a drive that needs little
+    at a resonance would otherwise leave the model blind there).
 
     Returns ``(shapes, rms)``: a list of callables ``shape_m(f)`` (amplitude) and an array (M,)."""
     from scipy import signal
@@ -590,7 +592,8 @@ def _mimo_drive_shape(u, y, target_dev, h: float, band, rel_reg: float = 1e-3):
     width = max(1, int(round(0.5 / f[1])))
     kernel = np.ones(width) / width
     s_dd = np.stack([np.convolve(s_dd[:, m], kernel, mode="same") for m in range(m_n)], axis=1)
-    s_dd[f == 0] = 0.0
+    in_band = (f > 0) & (f >= band[0]) & (f <= band[1])
+    s_dd = np.where(in_band[:, None], np.maximum(s_dd, floor * s_dd.max(axis=0, keepdims=True)), 0.0)
     d_rms = np.sqrt(np.sum(s_dd, axis=0) * (f[1] - f[0]))
     if not np.all(np.isfinite(d_rms) & (d_rms > 0)):
         raise ExcitationError(f"the white pilot's H1 gives no usable drive estimate for inputs "
