@@ -2,7 +2,8 @@
 cell by cell (every plant of `dfid_fmi.zoo.ZOO` x every target of `zoo_targets(name)`).
 
     python benchmarks/bench_zoo.py [--plants a,b] [--laws lure-model,adaptive-frf,pt-fxlms,plain-rpc]
-                                   [--max-iter 15] [--duration 20] [--betas 0.5,0.7,1] [--set LAW:OPTION=VALUE]
+                                   [--max-iter 15] [--duration 20] [--betas 0.5,0.7,1] [--lambdas 1e-3]
+                                   [--set LAW:OPTION=VALUE] [--jobs 1]
                                    [--out results/zoo] [--write-results]
 
 The project's laws start the way `dfid run` does without `--model`: the default identification
@@ -10,7 +11,8 @@ The project's laws start the way `dfid run` does without `--model`: the default 
 60 s of rig time), then the law from a zero drive. The plain-RPC column is the loop a test engineer sets up
 by hand on an RPC-class system (`dfid_fmi.experiments.plain_rpc`): its own identification within the same
 rig time (white pilot, then noise shaped like the drive the target needs, H1), then u += beta H+ e with a
-Tikhonov inverse (lambda 1e-3 of the largest singular value squared), the best beta of `--betas` per cell.
+Tikhonov inverse (lambda 1e-3 of the largest singular value squared, `--lambdas` for others), the best beta
+of `--betas` (and lambda of `--lambdas`) per cell.
 
 Every run: threshold -40 dB on the dynamic NEE (target mean removed) of every output channel
 (`stop_rule="every"`), at most `--max-iter` tests, the plant's declared input ranges as drive limits
@@ -30,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import inspect
 import os
 import platform
 import subprocess
@@ -102,25 +105,26 @@ def _project_law(rig, target, model, law, limits, max_iter, options):
             "wall_s": round(time.perf_counter() - t0, 2)}
 
 
-def _plain_rpc(rig, target, limits, max_iter, betas, options):
-    """Plain RPC: one identification, then one run per beta. Returns (identification row, [run rows])."""
-    import inspect
-
+def _plain_rpc(rig, target, limits, max_iter, betas, epsilon, options):
+    """Plain RPC with one λ: one identification, then one run per beta: (identification, its wall time, [runs])."""
     from dfid_fmi.experiments.plain_rpc import identify_plain_rpc, plain_rpc
 
-    options = dict(options or {})
+    options = {k: v for k, v in (options or {}).items() if k != "epsilon"}
     ident_keys = set(inspect.signature(identify_plain_rpc).parameters)
+    unknown = set(options) - ident_keys
+    if unknown:
+        raise SystemExit(f"plain-rpc has no option(s) {sorted(unknown)}; options: epsilon, "
+                         + ", ".join(sorted(ident_keys - {"rig", "target", "limits", "epsilon", "progress"})))
     t0 = time.perf_counter()
-    ident = identify_plain_rpc(rig, target, limits=limits, **{k: v for k, v in options.items() if k in ident_keys})
+    ident = identify_plain_rpc(rig, target, limits=limits, epsilon=epsilon, **options)
     ident_wall = time.perf_counter() - t0
     runs = []
     for beta in betas:
         t1 = time.perf_counter()
         out = plain_rpc(rig, target, beta=beta, limits=limits, max_iter=max_iter, threshold_db=THRESHOLD_DB,
-                        stop_rule="every", threshold_on="nee_dyn", identification=ident,
-                        **{k: v for k, v in options.items() if k == "epsilon"})
-        runs.append({"beta": beta, **_figures(out.result, rig.outputs, max_iter), "test_peak": out.test_peak_ratio,
-                     "wall_s": round(time.perf_counter() - t1, 2)})
+                        stop_rule="every", threshold_on="nee_dyn", identification=ident, epsilon=epsilon)
+        runs.append({"beta": beta, "epsilon": epsilon, **_figures(out.result, rig.outputs, max_iter),
+                     "test_peak": out.test_peak_ratio, "wall_s": round(time.perf_counter() - t1, 2)})
     return ident, ident_wall, runs
 
 
@@ -128,6 +132,10 @@ def _rank(row, max_iter: int):
     """Sort key of a plain-RPC run: fewest tests to the threshold, then the NEE at the checkpoints (late first)."""
     tests = row["tests"] if row["tests"] is not None else max_iter + 1
     return (tests,) + tuple(max(row[f"nee{n}_db"], THRESHOLD_DB) for n in reversed(CHECKPOINTS))
+
+
+def _round(v, digits: int = 3):
+    return None if v is None else round(float(v), digits)
 
 
 def _peak(*values):
@@ -178,7 +186,7 @@ def _wide_table(cells, columns, max_iter: int) -> str:
     for c in columns:
         header += [f"{c} tests", f"{c} @5", f"{c} @10", f"{c} id [s]", f"{c} peak"]
         if c == "plain-rpc":
-            header.append("β")
+            header += ["β", "λ"]
     header.append("verdict")
     rows = []
     for cell in cells:
@@ -186,14 +194,14 @@ def _wide_table(cells, columns, max_iter: int) -> str:
         for c in columns:
             v = cell["columns"].get(c)
             if v is None:
-                r += [""] * (6 if c == "plain-rpc" else 5)
+                r += [""] * (7 if c == "plain-rpc" else 5)
                 continue
             na = str(v.get("note", "")).startswith("n/a")
             r += [_tests_text(v, max_iter), "" if na else _db_text(v.get("nee5_db")),
                   "" if na else _db_text(v.get("nee10_db")),
                   f"{v['ident_s']:.1f}", "-" if v.get("peak") is None else f"{v['peak']:.2f}"]
             if c == "plain-rpc":
-                r.append(f"{v['beta']:g}")
+                r += [f"{v['beta']:g}", f"{v['epsilon']:g}"]
         r.append({True: "ok", False: "**no**", None: ""}[cell.get("passed")])
         rows.append(r)
     return _md_table(header, rows)
@@ -205,12 +213,13 @@ LEGEND = (
     "tests ≤ 5 and ≤ 10; runs stop at −40 dB, so a value ≤ −40 means done. id [s]: identification rig time "
     "(every sample played). peak: the largest drive excursion over the plant's declared input range of every play, "
     "identification and tests (≤ 1 inside; `-`: the plant declares no range). plain-rpc: its own identification "
-    "(white pilot, drive-shaped noise, H1) and u += β·H⁺e (Tikhonov, λ = 1e-3·σ²max) with the best β of {betas}. "
+    "(white pilot, drive-shaped noise, H1) and u += β·H⁺e (Tikhonov, λ·σ²max) with the best β of {betas} and "
+    "λ of {lambdas}. "
     "Verdict: {default} reaches −40 dB in no more tests than plain RPC and is no more than {margin:g} dB worse at "
     "tests 5 and 10 (both floored at −40 dB).")
 
 
-def _machine_line(wall_s: float) -> str:
+def _machine_line(wall_s: float, jobs: int) -> str:
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                                 cwd=Path(__file__).resolve().parent, check=True).stdout.strip()
@@ -220,16 +229,108 @@ def _machine_line(wall_s: float) -> str:
     except (OSError, subprocess.CalledProcessError):
         commit = "unknown"
     return (f"Measured on {platform.platform()} ({os.cpu_count()} CPUs), {datetime.date.today().isoformat()}, "
-            f"commit {commit}; bench wall time {wall_s:.0f} s.")
+            f"commit {commit}; bench wall time {wall_s:.0f} s ({jobs} job{'s' if jobs > 1 else ''}).")
+
+
+def _frame(rows) -> pd.DataFrame:
+    """The per-run rows, counts as integers (empty where a run did not reach the threshold)."""
+    frame = pd.DataFrame(rows)
+    for col in ("tests", "played"):
+        if col in frame:
+            frame[col] = frame[col].astype("Int64")
+    return frame
+
+
+def _run_plant(name: str, settings: dict):
+    """Every cell of one plant: (cells, run rows, identification rows). Progress on stderr (one block per cell
+    when ``settings["buffered"]``: plants run in parallel)."""
+    from dfid_fmi.experiments.plain_rpc import RecordingRig
+    from dfid_fmi.iterate import DEFAULT_LAW, DriveLimits
+    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    columns, betas, max_iter, options = (settings[k] for k in ("columns", "betas", "max_iter", "options"))
+    project_laws = [c for c in columns if c != "plain-rpc"]
+    takes_limits = "limits" in inspect.signature(identify_model).parameters
+    lines = []
+
+    def say(text):
+        if settings["buffered"]:
+            lines.append(text)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    cells, rows, ident_rows = [], [], []
+    rig = zoo_rig(name)
+    limits = DriveLimits.with_declared(None, rig)
+    targets = zoo_targets(name, duration_s=settings["duration"])
+    for kind, target in targets.items():
+        t_cell = time.perf_counter()
+        cell = {"plant": name, "target": kind, "columns": {}}
+        if project_laws:
+            counting = RecordingRig(rig, limits)
+            t0 = time.perf_counter()
+            model = identify_model(IdentificationSpec(), counting, target, progress=False,
+                                   **({"limits": limits} if takes_limits else {}))
+            wall = time.perf_counter() - t0
+            ident_rows.append({"plant": name, "target": kind, "identification": "default",
+                               "model_nee_db": round(model.quality["fresh"], 1), "model_nee_on": "fresh",
+                               "n_taps": model.n_taps, "rig_time_s": round(counting.rig_time_s, 1),
+                               "plays": counting.plays, "peak": _round(counting.peak_ratio), "wall_s": round(wall, 1)})
+            say(f"[{name} {kind}] default identification: model {model.quality['fresh']:.1f} dB, "
+                f"{model.n_taps} taps, {counting.rig_time_s:.0f} s of rig time in {counting.plays} plays ({wall:.1f} s)")
+            for law in project_laws:
+                run = _project_law(rig, target, model, law, limits, max_iter, options.get(law))
+                run.update(ident_s=counting.rig_time_s, peak=_peak(counting.peak_ratio, run.get("test_peak")))
+                cell["columns"][law] = run
+                rows.append({"plant": name, "target": kind, "column": law, "beta": None, "chosen": True,
+                             "ident_rig_time_s": round(counting.rig_time_s, 1), "ident_plays": counting.plays,
+                             **{k: v for k, v in run.items() if k != "ident_s"}})
+                say(f"  {law:16s} -> {_tests_text(run, max_iter):>4s}  @5 {_db_text(run.get('nee5_db'))}"
+                    f"  @10 {_db_text(run.get('nee10_db'))}  {run.get('note', '')}  ({run['wall_s']:.1f} s)")
+        if "plain-rpc" in columns:
+            if not project_laws:
+                say(f"[{name} {kind}]")
+            every = []
+            for epsilon in settings["lambdas"]:
+                ident, wall, runs = _plain_rpc(rig, target, limits, max_iter, betas, epsilon, options.get("plain-rpc"))
+                m = ident.model
+                ident_rows.append({"plant": name, "target": kind, "identification": f"plain-rpc λ {epsilon:g}",
+                                   "model_nee_db": round(m.quality["identification"], 1), "model_nee_on": "its record",
+                                   "n_taps": ident.info["nperseg"], "rig_time_s": round(ident.rig_time_s, 1),
+                                   "plays": ident.plays, "peak": _round(ident.peak_ratio), "wall_s": round(wall, 1)})
+                for r in runs:
+                    r.update(ident_s=ident.rig_time_s, ident_plays=ident.plays,
+                             peak=_peak(ident.peak_ratio, r.get("test_peak")))
+                every += runs
+                say(f"  {'plain-rpc':16s} -> λ {epsilon:g}: " + ", ".join(
+                    f"β {r['beta']:g}: {_tests_text(r, max_iter)} (@5 {_db_text(r['nee5_db'])}, "
+                    f"@10 {_db_text(r['nee10_db'])})" for r in runs)
+                    + f"  [H1 {m.quality['identification']:.1f} dB on its record, {ident.info['nperseg']} samples per "
+                      f"segment; {wall + sum(r['wall_s'] for r in runs):.1f} s]")
+            best = min(every, key=lambda r: _rank(r, max_iter))
+            for r in every:
+                rows.append({"plant": name, "target": kind, "column": "plain-rpc", "chosen": r is best,
+                             "ident_rig_time_s": round(r["ident_s"], 1),
+                             **{k: v for k, v in r.items() if k != "ident_s"}})
+            cell["columns"]["plain-rpc"] = best
+        default, plain = cell["columns"].get(DEFAULT_LAW), cell["columns"].get("plain-rpc")
+        if default is not None and plain is not None:
+            cell["passed"], cell["reason"] = _verdict(default, plain, max_iter)
+        cell["wall_s"] = time.perf_counter() - t_cell
+        say(f"  cell {cell['wall_s']:.1f} s")
+        cells.append(cell)
+        if lines:
+            print("\n".join(lines), file=sys.stderr, flush=True)
+            lines.clear()
+    return cells, rows, ident_rows
 
 
 # --------------------------------------------------------------------------- main
 
 def main(argv=None) -> int:
-    from dfid_fmi.experiments.plain_rpc import RecordingRig
-    from dfid_fmi.iterate import DEFAULT_LAW, DriveLimits
-    from dfid_fmi.spec import IdentificationSpec, identify_model
-    from dfid_fmi.zoo import ZOO, zoo_rig, zoo_targets
+    from dfid_fmi.iterate import DEFAULT_LAW
+    from dfid_fmi.zoo import ZOO
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--max-iter", type=int, default=15)
@@ -238,6 +339,11 @@ def main(argv=None) -> int:
                     help="columns: registered laws (LAW@label allowed) and plain-rpc")
     ap.add_argument("--plants", default=",".join(ZOO))
     ap.add_argument("--betas", default="0.5,0.7,1", help="plain-RPC steps tried per cell (the best is shown)")
+    ap.add_argument("--lambdas", default=None,
+                    help="plain-RPC regularizations λ (relative to σ²max) tried per cell, each with its own "
+                         "identification (default 1e-3, or --set plain-rpc:epsilon=...)")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="plants played at once in worker processes (the figures do not depend on it)")
     ap.add_argument("--out", default="results/zoo")
     ap.add_argument("--write-results", action="store_true",
                     help=f"also write zoo.md, zoo.csv and identification.csv into {RESULTS}")
@@ -246,68 +352,27 @@ def main(argv=None) -> int:
                          "plain-rpc:epsilon=1e-4 sets its lambda)")
     args = ap.parse_args(argv)
     options = _law_options(args.set)
+
     columns = args.laws.split(",")
-    project_laws = [c for c in columns if c != "plain-rpc"]
     betas = [float(b) for b in args.betas.split(",")]
+    lambdas = ([float(v) for v in args.lambdas.split(",")] if args.lambdas else
+               [float(options.get("plain-rpc", {}).get("epsilon", 1e-3))])
+    plants = args.plants.split(",")
+    settings = dict(columns=columns, betas=betas, lambdas=lambdas, max_iter=args.max_iter, duration=args.duration, options=options,
+                    buffered=args.jobs > 1)
     cells, rows, ident_rows = [], [], []
     t_all = time.perf_counter()
-    for name in args.plants.split(","):
-        rig = zoo_rig(name)
-        limits = DriveLimits.with_declared(None, rig)
-        targets = zoo_targets(name, duration_s=args.duration)
-        for kind, target in targets.items():
-            t_cell = time.perf_counter()
-            cell = {"plant": name, "target": kind, "columns": {}}
-            if project_laws:
-                counting = RecordingRig(rig, limits)
-                t0 = time.perf_counter()
-                model = identify_model(IdentificationSpec(), counting, target, progress=False)
-                wall = time.perf_counter() - t0
-                ident_rows.append({"plant": name, "target": kind, "identification": "default",
-                                   "model_nee_db": round(model.quality["fresh"], 1), "model_nee_on": "fresh",
-                                   "n_taps": model.n_taps, "rig_time_s": round(counting.rig_time_s, 1),
-                                   "plays": counting.plays, "peak": counting.peak_ratio, "wall_s": round(wall, 1)})
-                print(f"[{name} {kind}] default identification: model {model.quality['fresh']:.1f} dB, "
-                      f"{model.n_taps} taps, {counting.rig_time_s:.0f} s of rig time in {counting.plays} plays "
-                      f"({wall:.1f} s)", file=sys.stderr, flush=True)
-                for law in project_laws:
-                    run = _project_law(rig, target, model, law, limits, args.max_iter, options.get(law))
-                    run.update(ident_s=counting.rig_time_s, peak=_peak(counting.peak_ratio, run.get("test_peak")))
-                    cell["columns"][law] = run
-                    rows.append({"plant": name, "target": kind, "column": law, "beta": None, "chosen": True,
-                                 "ident_rig_time_s": round(counting.rig_time_s, 1), "ident_plays": counting.plays,
-                                 **{k: v for k, v in run.items() if k not in ("ident_s",)}})
-                    print(f"  {law:16s} -> {_tests_text(run, args.max_iter):>4s}  @5 {_db_text(run.get('nee5_db'))}"
-                          f"  @10 {_db_text(run.get('nee10_db'))}  {run.get('note', '')}  ({run['wall_s']:.1f} s)",
-                          file=sys.stderr, flush=True)
-            if "plain-rpc" in columns:
-                ident, wall, runs = _plain_rpc(rig, target, limits, args.max_iter, betas, options.get("plain-rpc"))
-                m = ident.model
-                ident_rows.append({"plant": name, "target": kind, "identification": "plain-rpc",
-                                   "model_nee_db": round(m.quality["identification"], 1),
-                                   "model_nee_on": "its record", "n_taps": ident.info["nperseg"],
-                                   "rig_time_s": round(ident.rig_time_s, 1), "plays": ident.plays,
-                                   "peak": ident.peak_ratio, "wall_s": round(wall, 1)})
-                best = min(runs, key=lambda r: _rank(r, args.max_iter))
-                for r in runs:
-                    r.update(ident_s=ident.rig_time_s, peak=_peak(ident.peak_ratio, r.get("test_peak")))
-                    rows.append({"plant": name, "target": kind, "column": "plain-rpc", "chosen": r is best,
-                                 "ident_rig_time_s": round(ident.rig_time_s, 1), "ident_plays": ident.plays,
-                                 **{k: v for k, v in r.items() if k != "ident_s"}})
-                cell["columns"]["plain-rpc"] = best
-                print(f"  {'plain-rpc':16s} -> " + ", ".join(
-                    f"β {r['beta']:g}: {_tests_text(r, args.max_iter)} (@5 {_db_text(r['nee5_db'])}, "
-                    f"@10 {_db_text(r['nee10_db'])})" for r in runs)
-                    + f"  [H1 {m.quality['identification']:.1f} dB on its record, {ident.info['nperseg']} "
-                      f"samples per segment; {wall + sum(r['wall_s'] for r in runs):.1f} s]",
-                    file=sys.stderr, flush=True)
-            default = cell["columns"].get(DEFAULT_LAW)
-            plain = cell["columns"].get("plain-rpc")
-            if default is not None and plain is not None:
-                cell["passed"], cell["reason"] = _verdict(default, plain, args.max_iter)
-            cell["wall_s"] = time.perf_counter() - t_cell
-            print(f"  cell {time.perf_counter() - t_cell:.1f} s", file=sys.stderr, flush=True)
-            cells.append(cell)
+    if args.jobs > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            results = list(pool.map(_run_plant, plants, [settings] * len(plants)))
+    else:
+        results = [_run_plant(name, settings) for name in plants]
+    for c, r, i in results:
+        cells += c
+        rows += r
+        ident_rows += i
     wall_all = time.perf_counter() - t_all
 
     table = _wide_table(cells, columns, args.max_iter)
@@ -318,20 +383,24 @@ def main(argv=None) -> int:
         verdict = (f"{DEFAULT_LAW} against plain RPC: {len(judged) - len(failed)} of {len(judged)} cells pass.\n"
                    + "".join(f"- {c['plant']} {c['target']}: {c['reason']}\n" for c in failed))
     ident = pd.DataFrame(ident_rows)
-    ident_md = _md_table(list(ident.columns), [["" if v is None or (isinstance(v, float) and np.isnan(v)) else v
-                                                for v in rec] for rec in ident.itertuples(index=False)]) \
+    if len(ident):
+        ident = ident[["plant", "target", "identification", "model_nee_on"]
+                      + [c for c in ident.columns if c not in ("plant", "target", "identification", "model_nee_on")]]
+    ident_md = _md_table(list(ident.columns), [["-" if v is None or (isinstance(v, float) and np.isnan(v)) else v
+                                                for v in rec] for rec in ident.itertuples(index=False)], left=4) \
         if len(ident) else ""
     legend = LEGEND.format(max_iter=args.max_iter, betas="{" + ", ".join(f"{b:g}" for b in betas) + "}",
+                           lambdas="{" + ", ".join(f"{v:g}" for v in lambdas) + "}",
                            default=DEFAULT_LAW, margin=MARGIN_DB)
     print(table)
     print(verdict)
-    md = (f"{_machine_line(wall_all)}\n\n{legend}\n\n{table}\n{verdict}\n"
+    md = (f"{_machine_line(wall_all, args.jobs)}\n\n{legend}\n\n{table}\n{verdict}\n"
           f"Identification per cell (model NEE: the default's on a fresh excitation, plain RPC's H1 on its own "
           f"record; n_taps: the FIR length, plain RPC's Welch segment):\n\n{ident_md}")
     targets_out = [Path(args.out)] + ([RESULTS] if args.write_results else [])
     for out in targets_out:
         out.mkdir(parents=True, exist_ok=True)
-        pd.DataFrame(rows).to_csv(out / "zoo.csv", index=False)
+        _frame(rows).to_csv(out / "zoo.csv", index=False)
         ident.to_csv(out / "identification.csv", index=False)
         (out / "zoo.md").write_text(md)
     print(f"\ntotal wall time {wall_all:.0f} s; per cell: " +

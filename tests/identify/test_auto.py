@@ -210,7 +210,7 @@ def test_the_test_level_excitation_has_the_spectrum_and_level_of_the_needed_driv
 
     zt = zoo_targets("valve", duration_s=20.0)
     rig = Recording(zoo_rig("valve"))
-    model = model_for_target(rig, zt["paper-like"], progress=True)
+    model = model_for_target(rig, zt["paper-like"], progress=True, excitation="test-level")
     assert model.info["auto"]["excitation"] == "test-level"
     err = capsys.readouterr().err
     assert "estimates the drive the target needs" in err and "predicts the fresh validation record" in err
@@ -243,7 +243,7 @@ def test_the_test_level_excitation_is_rescaled_when_the_pilot_misjudges_the_gain
 
     rig = _Counting(zoo_rig("friction"))
     target = zoo_targets("friction", duration_s=10.0)["paper-like"]
-    model = model_for_target(rig, target, progress=True)
+    model = model_for_target(rig, target, progress=True, excitation="test-level")
     auto = model.info["auto"]
     ratio, scale = auto["level_ratio"], auto["level_scale"]
     if scale != 1.0:

@@ -199,6 +199,33 @@ def test_the_regularization_relaxes_where_the_tests_confirm_the_model(linear_rig
     assert np.median(confirmed) < 1e-2                  # the exact model predicted the change to 10 % (measured 4 %)
 
 
+def test_mmse_regularization_damps_where_a_test_showed_the_model_wrong():
+    """``relax_epsilon="mmse"``: λ(f) = |Ĥ|² δ² within [MMSE_FLOOR σ², σ²], so a frequency the last test showed
+    mispredicted (δ ≈ 1) is damped far beyond ε σ², and a confirmed one (δ ≈ 0) inverted fully; on the two-post
+    road simulator (tyre lift-off: the response is partly not linear in the drive) the run keeps improving where
+    the ε-capped relaxation stalls."""
+    from dfid_fmi.identify.auto import model_for_target
+    from dfid_fmi.iterate.adaptive_frf import MMSE_FLOOR
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    rig = zoo_rig("road-2post")
+    target = zoo_targets("road-2post", duration_s=10.0)["mild"]
+    model = model_for_target(rig, target, progress=False, excitation="test-level")
+    best = {}
+    for relax in (True, "mmse"):
+        law = AdaptiveInverseFRF(relax_epsilon=relax)
+        log = run_dfid(rig, target, law, model=model, max_iter=6, threshold_db=-40, stop_rule="every",
+                       patience=20).log
+        best[relax] = log["nee_dyn_db"].min()
+        if relax == "mmse":
+            sig2 = law._sigma2()
+            lam = law._regularization(sig2)
+            assert np.all(lam >= MMSE_FLOOR * sig2 * (1 - 1e-12)) and np.all(lam <= sig2 * (1 + 1e-12))
+            assert np.max(lam) > 1e3 * law.epsilon * sig2        # damped beyond epsilon where mispredicted
+            assert law.describe()["relax_epsilon"] == "mmse"
+    assert best["mmse"] < best[True] - 3, best
+
+
 def test_relax_epsilon_option_is_checked_and_described(model, target):
     from dfid_fmi.errors import DfidConfigError
 

@@ -57,7 +57,7 @@ def test_dfid_run_pt_fxlms_is_as_fast_as_the_paper_study(tmp_path):
 
 
 def test_dfid_run_pt_fxlms_on_the_default_identification_is_as_fast_as_the_paper_study(tmp_path):
-    """The default (test-level) identification floors its drive spectrum in the target's band, so the model is
+    """The test-level identification floors its drive spectrum in the target's band, so the model is
     measured where the spring's harmonics of the 2-3 Hz motion lie (4.7-6 Hz), and PT-Fx-LMS converges on it."""
     target = preset_target("paper-like", DURATION_S, 0.001, seed=0)
     summary = _dfid_run(tmp_path, target, "test-level", max_iter=8)   # the paper study's count, measured above

@@ -64,7 +64,7 @@ def test_identification_and_tests_stay_inside_a_declared_range():
     exact = zoo_targets("valve", duration_s=10.0).drives["paper-like"]
     assert np.abs(exact).max() > 12.0                      # the range binds: the exact drive is outside it
     rig = _Recording(PythonRig(plant, outputs=zp.outputs))
-    model = model_for_target(rig, target, progress=False)
+    model = model_for_target(rig, target, progress=False, excitation="test-level")
     assert rig.plays >= 4 and -12.0 <= rig.low and rig.high <= 12.0
     assert model.info["auto"]["limits"]["bounds"] == {"u": [-12.0, 12.0]}
     res = run_dfid(rig, target, make_law("adaptive-frf", rig=rig, model=model), model=model, max_iter=4,

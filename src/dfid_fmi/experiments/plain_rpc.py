@@ -3,7 +3,8 @@ RPC-class system. A yardstick for the project's laws (``benchmarks/bench_zoo.py`
 need: it is not registered in :data:`dfid_fmi.iterate.LAWS`.
 
 Identification (:func:`identify_plain_rpc`), within the rig time of the project's default
-identification (:attr:`dfid_fmi.spec.IdentificationSpec.budget_s`, 60 s, every sample played counted):
+identification (:func:`default_budget_s`: ``IdentificationSpec().budget_s``, 60 s per input; every sample
+played counted):
 
 1. level bursts: short white bursts in the target's band (:func:`~dfid_fmi.identify.auto.target_band_hz`),
    from a tiny level up, each rescaled by the response RMS it measured, until the response RMS is within
@@ -13,19 +14,22 @@ identification (:attr:`dfid_fmi.spec.IdentificationSpec.budget_s`, 60 s, every s
    ``S_dd = H⁺ S_tt H⁺ᴴ`` through the pilot's H1 (Tikhonov-regularized inverse H⁺), one independent
    random-phase channel per input with that input's drive PSD (its diagonal; floored at ``floor_db``
    below its peak inside the band, so every frequency of the band is measured), scaled so that the
-   pilot's H1 predicts the target's dynamic RMS, faded in and out, projected onto the drive limits;
+   pilot's H1 predicts the target's dynamic RMS, faded in and out, projected onto the drive limits (and the
+   rig's declared input ranges);
    it takes the rig time the bursts and the pilot left;
 4. ``H1 = S_yu S_uu⁻¹`` from that record (Welch, Hann, 50 % overlap, segments as long as the record
    affords with ``min_averages`` averages, lengthened towards four times the plant's memory, as its
    H1's impulse response shows it, while at least three averages remain). The model is a
-   :class:`~dfid_fmi.identify.LinearModel` whose taps are H1's impulse response (one segment long),
-   its ``frf``/``coherence`` the measured H1 and the multiple coherence.
+   :class:`~dfid_fmi.identify.LinearModel` whose ``frf``/``frequencies_hz`` are the measured H1 on the Welch
+   grid (``coherence``: the ordinary coherence) and whose taps are the causal half of H1's impulse response
+   inside the band (for predictions only).
 
-Update (:class:`PlainRPC`): ``u_{k+1} = u_k + β · H⁺ e_k`` per frequency inside the band, with
-``H⁺ = (HᴴH + λ σ²_max I)⁻¹ Hᴴ`` (λ relative to the largest singular value squared over the band),
-zero outside the band, applied to the zero-padded record (K + 2Q: no wrap-around). The loop
-(:func:`~dfid_fmi.iterate.run_dfid`) plays the zero drive first, so the first drive is
-``β H⁺ (target − response at rest)``.
+Update (:class:`PlainRPC`): ``u_{k+1} = u_k + β · H⁺ e_k`` with ``H⁺ = (HᴴH + λ σ²_max I)⁻¹ Hᴴ`` per line of
+the model's H1 grid inside the band (λ relative to the largest singular value squared over the band), zero
+outside it, as an RPC system forms its inverse at its frame size; the inverse's two-sided impulse response
+(one frame, N0 points: negative lags in its second half) is applied to the error by FFT convolution
+zero-padded to K + N0 (no wrap-around). The loop (:func:`~dfid_fmi.iterate.run_dfid`) plays the zero drive
+first, so the first drive is ``β H⁺ (target − response at rest)``.
 
 :func:`plain_rpc` identifies and iterates; :class:`RecordingRig` counts the plays, the rig time and the
 drives' peaks against the limits.
@@ -43,12 +47,12 @@ from scipy import signal
 from ..errors import DfidConfigError, StepError
 from ..identify.excitation import band_limited_noise, check_band, fade_and_scale
 from ..identify.frf import estimate_frf_mimo, frf_to_fir
-from ..identify.model import LinearModel, fir_filter
+from ..identify.model import LinearModel
 from ..iterate.base import UpdateLaw, check_step
 from ..iterate.inverse_frf import tikhonov_inverse
 
-__all__ = ["PlainRPC", "PlainRPCIdentification", "PlainRPCResult", "RecordingRig", "identify_plain_rpc",
-           "plain_rpc", "welch_segment"]
+__all__ = ["PlainRPC", "PlainRPCIdentification", "PlainRPCResult", "RecordingRig", "default_budget_s",
+           "identify_plain_rpc", "plain_rpc", "welch_segment"]
 
 #: the pilot's response RMS over the target's dynamic RMS (-12 dB: "low level")
 PILOT_LEVEL = 0.25
@@ -86,7 +90,6 @@ class RecordingRig:
         return self.rig.play(drive, *args, **kwargs)
 
 
-
 # --------------------------------------------------------------------------- spectra
 
 def welch_segment(n: int, *, min_averages: int = 8, memory: int | None = None) -> int:
@@ -105,9 +108,8 @@ def welch_segment(n: int, *, min_averages: int = 8, memory: int | None = None) -
 
 
 def _h1(u, y, fs: float, nperseg: int):
-    """MIMO H1 (F, P, M) and the multiple coherence (F, P) on the Welch grid."""
-    f, h, _, multiple = estimate_frf_mimo(u, y, fs, nperseg=nperseg, noverlap=nperseg // 2, window="hann")
-    return f, h, multiple
+    """MIMO H1 (F, P, M), the ordinary (F, P, M) and the multiple coherence (F, P) on the Welch grid."""
+    return estimate_frf_mimo(u, y, fs, nperseg=nperseg, noverlap=nperseg // 2, window="hann")
 
 
 def _memory(taps: np.ndarray, floor: float = 1e-2) -> int | None:
@@ -237,6 +239,19 @@ def _input_scale(rig, limits) -> np.ndarray:
     return np.array([1.0 / r if r > 0 else input_scale(rig, name)[0] for r, name in zip(ratio, rig.inputs)])
 
 
+def default_budget_s(rig) -> float:
+    """The rig time [s] of the project's default identification of ``rig`` (``IdentificationSpec().budget_s``,
+    or its per-input default when the spec leaves it to the identification)."""
+    from ..spec import IdentificationSpec
+
+    budget = IdentificationSpec().budget_s
+    try:
+        from ..identify.auto import identification_budget_s
+    except ImportError:
+        return float(budget)
+    return float(identification_budget_s(len(rig.inputs), budget))
+
+
 def identify_plain_rpc(rig, target, *, budget_s: float | None = None, limits=None, epsilon: float = 1e-3,
                        pilot_s: float = 10.0, pilot_level: float = PILOT_LEVEL, burst_s: float = 2.0,
                        max_bursts: int = 5, floor_db: float = -30.0, min_averages: int = 8, seed: int = 0,
@@ -249,9 +264,11 @@ def identify_plain_rpc(rig, target, *, budget_s: float | None = None, limits=Non
     target : array_like (K, P)
         The target (absolute values; its mean is removed for its spectrum and level).
     budget_s : float, optional
-        Rig time [s] for every play together (default: ``IdentificationSpec().budget_s``, 60 s).
+        Rig time [s] for every play together (default: the project's default identification's,
+        :func:`default_budget_s`: 60 s per input).
     limits : DriveLimits, optional
-        Every play is projected onto them (``limits.project``).
+        Every play is projected onto them (``limits.project``), and onto the input ranges the rig declares
+        (:meth:`~dfid_fmi.iterate.DriveLimits.with_declared`).
     epsilon : float
         λ of the Tikhonov inverse of the pilot's H1 (relative to its largest singular value squared in the band).
     pilot_s, pilot_level, burst_s, max_bursts
@@ -266,9 +283,8 @@ def identify_plain_rpc(rig, target, *, budget_s: float | None = None, limits=Non
         One line per stage on stderr.
     """
     from ..identify.auto import target_band_hz
-    from ..spec import IdentificationSpec
 
-    budget_s = IdentificationSpec().budget_s if budget_s is None else float(budget_s)
+    budget_s = default_budget_s(rig) if budget_s is None else float(budget_s)
     target = np.asarray(target, dtype=np.float64)
     target = target[:, None] if target.ndim == 1 else target
     if target.ndim != 2 or target.shape[1] != len(rig.outputs):
@@ -276,13 +292,16 @@ def identify_plain_rpc(rig, target, *, budget_s: float | None = None, limits=Non
                               field="target")
     h_s = rig.step_size
     fs = 1.0 / h_s
-    m_n, p_n = len(rig.inputs), len(rig.outputs)
+    m_n = len(rig.inputs)
     band = target_band_hz(target, h_s)
     dev_t = target - target.mean(axis=0)
     want = float(np.sqrt(np.mean(dev_t ** 2)))
     if not budget_s >= max_bursts * burst_s + pilot_s + 10.0:
         raise DfidConfigError(f"plain-rpc: a budget of {budget_s:g} s leaves no 10 s for the drive-shaped excitation "
                               f"after {max_bursts} bursts of {burst_s:g} s and a {pilot_s:g} s pilot", field="budget_s")
+    from ..iterate.limits import DriveLimits
+
+    limits = DriveLimits.with_declared(limits, rig)          # the rig's declared input ranges too, as run_dfid does
     rec = RecordingRig(rig, limits)
     rng = np.random.default_rng(seed)
 
@@ -327,7 +346,7 @@ def identify_plain_rpc(rig, target, *, budget_s: float | None = None, limits=Non
     pilot = project(pilot)
     y_p = rec.play(pilot) - rest
     nper_p = welch_segment(pilot.shape[0], min_averages=min_averages)
-    f_p, h_p, coh_p = _h1(pilot, y_p, fs, nper_p)
+    f_p, h_p, _, coh_p = _h1(pilot, y_p, fs, nper_p)
     pilot_ratio = float(np.sqrt(np.mean(y_p ** 2))) / want_pilot
 
     # 3. the drive-shaped excitation, in the rig time left
@@ -345,31 +364,28 @@ def identify_plain_rpc(rig, target, *, budget_s: float | None = None, limits=Non
 
     # 4. H1 of the excitation, segments lengthened towards four memories
     nper = welch_segment(n_x, min_averages=min_averages)
-    f, h, coh = _h1(x, y_x, fs, nper)
+    f, h, ordinary, coh = _h1(x, y_x, fs, nper)
     memory = _memory(np.fft.irfft(h * _smooth_band(f, band)[:, None, None], n=nper, axis=0))
     nper_final = welch_segment(n_x, min_averages=min_averages, memory=nper if memory is None else memory)
     if nper_final != nper:
         nper = nper_final
-        f, h, coh = _h1(x, y_x, fs, nper)
+        f, h, ordinary, coh = _h1(x, y_x, fs, nper)
     inside_all = _in_band(f, band)
     taps = frf_to_fir(f, h * inside_all[:, None, None], nper // 2, fs)   # the causal half, for predictions
     inside = inside_all & (f > 0)
-    tapered = h * inside_all[:, None, None]
     n_q = sfft.next_fast_len(n_x + nper, real=True)
-    fitted = _apply(_two_sided(tapered, n_q), x, n_q)              # H1 (two-sided) on its own record
+    fitted = _apply(_two_sided(h * inside_all[:, None, None], n_q), x, n_q)   # H1 (two-sided) on its own record
     info = {"band_hz": list(band), "bursts": bursts, "pilot_rms": pilot_rms.tolist(), "pilot_s": pilot.shape[0] * h_s,
             "pilot_nperseg": nper_p, "pilot_response_ratio": pilot_ratio,
             "excitation_s": n_x * h_s, "excitation_rms": np.sqrt(np.mean(x ** 2, axis=0)).tolist(),
             "excitation_response_ratio": float(np.sqrt(np.mean(y_x ** 2)) / want),
             "nperseg": nper, "memory_samples": memory,
-            "coherence_mean": float(np.mean(coh[inside])) if inside.any() else float("nan"),
-            "pilot_coherence_mean": float(np.mean(coh_p[_in_band(f_p, band) & (f_p > 0)])),
+            "multiple_coherence_mean": float(np.mean(coh[inside])) if inside.any() else float("nan"),
+            "pilot_multiple_coherence_mean": float(np.mean(coh_p[_in_band(f_p, band) & (f_p > 0)])),
             "epsilon": epsilon, "floor_db": floor_db}
     model = LinearModel(taps=taps, step_size=h_s, inputs=rig.inputs, outputs=rig.outputs, method="h1",
                         operating_point=rest, frequencies_hz=f, frf=h,
-                        coherence=np.repeat(coh[:, :, None], m_n, axis=2),
-                        quality={"identification": _nee_db(y_x - fitted, y_x),
-                                 "identification_causal_fir": _nee_db(y_x - fir_filter(taps, x), y_x)},
+                        coherence=ordinary, quality={"identification": _nee_db(y_x - fitted, y_x)},
                         info={"band_hz": list(band), "plain_rpc": info})
     model.data = (x, y_x + rest)
     say(f"H1 with {nper} samples per segment ({(2 * n_x // nper) - 1} averages), model NEE on its record "
@@ -383,6 +399,10 @@ def identify_plain_rpc(rig, target, *, budget_s: float | None = None, limits=Non
 class PlainRPC(UpdateLaw):
     """``u += β · H⁺ e`` per frequency inside the band, ``H⁺ = (HᴴH + λ σ²_max I)⁻¹ Hᴴ``, zero outside it.
 
+    ``H`` is the model's FRF on its own rfft grid (:meth:`frf_grid`: a measured H1 on its Welch grid, else the
+    taps' FRF); the inverse's two-sided impulse response (one grid length N0) is applied to the error by FFT
+    convolution zero-padded to K + N0 (no wrap-around).
+
     Parameters
     ----------
     step : float
@@ -391,9 +411,8 @@ class PlainRPC(UpdateLaw):
         λ relative to the largest singular value squared of Ĥ over the band (default 1e-3).
     band_hz : (float, float), "model" or None
         The band corrected: ``"model"`` (default) the model's ``info["band_hz"]`` (or ``info["auto"]["band_hz"]``),
-        every frequency when it has none; None: every frequency.
-
-    The record is zero-padded to K + 2Q (Q the model's taps), so the inverse's non-causal part does not wrap.
+        every frequency when it has none; None: every frequency (a measured H1 is noise where it was not
+        excited).
     """
 
     name = "plain-rpc"
@@ -432,7 +451,7 @@ class PlainRPC(UpdateLaw):
                                   f"{band} Hz", field="band_hz")
         inverse = np.zeros((f.size, h.shape[2], h.shape[1]), dtype=complex)  # (F, M, P), zero outside the band
         inverse[inside] = tikhonov_inverse(h[inside], self.epsilon)
-        self.n_fft = sfft.next_fast_len(k + 2 * (f.size - 1), real=True)   # K + N0: no wrap-around
+        self.n_fft = sfft.next_fast_len(k + 2 * (f.size - 1), real=True)   # >= K + N0: no wrap-around
         self.kernel = _two_sided(inverse, self.n_fft)
         self.band_used_hz = band
         self.frame = 2 * (f.size - 1)
@@ -477,11 +496,13 @@ def plain_rpc(rig, target, *, beta: float = 1.0, limits=None, budget_s: float | 
               progress: bool = False, **run_options) -> PlainRPCResult:
     """Identify (:func:`identify_plain_rpc`, unless ``identification`` is given) and iterate with :class:`PlainRPC`.
 
-    ``limits`` bound every play (identification and tests); the rest goes to
+    ``limits`` (and the rig's declared input ranges) bound every play, identification and tests; the rest goes to
     :func:`~dfid_fmi.iterate.run_dfid` (``run_options`` too).
     """
+    from ..iterate.limits import DriveLimits
     from ..iterate.loop import run_dfid
 
+    limits = DriveLimits.with_declared(limits, rig)
     ident = identification or identify_plain_rpc(rig, target, budget_s=budget_s, limits=limits, epsilon=epsilon,
                                                  seed=seed, progress=progress)
     rec = RecordingRig(rig, limits)

@@ -55,8 +55,8 @@ def identification_budget_s(n_inputs: int, budget_s: float | None = None) -> flo
     return float(budget_s) if budget_s is not None else BUDGET_PER_INPUT_S * int(n_inputs)
 
 
-#: excitation kinds of :func:`model_for_target`
-EXCITATIONS = ("test-level", "white")
+#: excitation kinds of :func:`model_for_target` (the first is the default)
+EXCITATIONS = ("white", "test-level")
 #: the test-level identification's white pilot plays at this fraction of the level that would make the linearized
 #: rig's response RMS the target's (a low-level look at the plant: below its saturations)
 PILOT_LEVEL = 0.3
@@ -64,15 +64,16 @@ PILOT_LEVEL = 0.3
 
 def model_for_target(rig, target, *, method: str = "ls", duration_s: float | None = None, seed: int = 0,
                      n_taps: int | None = None, progress: bool = True, max_retries: int = 6,
-                     budget_s: float | None = None, limits=None, excitation: str = "test-level"):
+                     budget_s: float | None = None, limits=None, excitation: str = "white"):
     """Identify a linear model whose excitation is chosen from the target.
 
-    ``excitation="test-level"`` (the default): the model is identified at the test's level and spectrum,
+    ``excitation="test-level"``: the model is identified at the test's level and spectrum,
     where the tests will run (:func:`_test_level_model`): a short low-level white pilot gives a first H1,
     its inverse applied to the target's spectrum gives the spectrum and level of the drive the target needs,
     and the excitation is noise with that spectrum (independent channels), never beyond ``limits`` (and the
-    input ranges the rig declares). ``excitation="white"``: band-limited white noise at the level that makes
-    the response's RMS the target's, as described below.
+    input ranges the rig declares). ``excitation="white"`` (the default): band-limited white noise at the level
+    that makes the response's RMS the target's, as described below; it refuses, unplayed, an excitation beyond
+    the limits and retries it at half the level.
 
     * band: :func:`target_band_hz` of the target;
     * FIR length: from a numeric pulse response, where it has decayed to 1e-4 of its peak (up to
@@ -496,9 +497,7 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
                               "target_response_rms": want, "retries": attempt, "pilot_level": PILOT_LEVEL,
                               "excitation": "test-level", "level_ratio": ratio, "level_scale": scale,
                               "limits": None if limits is None else limits.describe()}
-        if m_n == 1 and len(rig.outputs) == 1:
-            model.pilot_data = (pilot, response)
-        if progress:
+        if progress:           # the low-level pilot is not kept for the Lur'e fits: another regime than the test's
             _say_quality(model)
         return model
     raise last

@@ -55,8 +55,9 @@ The regularization is relaxed per frequency once a test has measured the model's
 (``relax_epsilon``, default True): λ(f) = min(ε σ², |Ĥ(f)|² δ(f)²), δ(f) the relative error of
 Ĥ's prediction of the response to the last drive change. With a model error of relative size δ,
 (1 + δ²)⁻¹ Ĥ⁻¹ is the minimum-mean-square step, and ε σ² caps it where the rig has not confirmed
-the model (measured: the broadband half car, whose content lies up to 67 dB below the peak gain,
-3 tests instead of 5; the SISO zoo unchanged).
+the model. ``relax_epsilon="mmse"`` drops the cap, λ(f) = |Ĥ(f)|² δ(f)²: it also damps the step
+where the tests show the model wrong (a response partly not linear in the drive), so the iteration
+does not chase what the model cannot predict.
 
 Long records (rig-sized problems: tens of minutes × many channels) use the *blocked* form
 (``blocked=None``: automatically when the padded record would need more than four times the
@@ -121,6 +122,10 @@ def _hann_partition(k: int, n_win: int) -> list:
     return [(i0, weight / total[i0:i0 + weight.size]) for i0, weight in windows]
 
 
+#: the smallest λ of ``relax_epsilon="mmse"``, relative to σ² (a confirmed model is inverted to this)
+MMSE_FLOOR = 1e-12
+
+
 class AdaptiveInverseFRF(UpdateLaw):
     """Regularized inverse-FRF step on an FRF refined from every test (multi-secant least squares).
 
@@ -166,12 +171,15 @@ class AdaptiveInverseFRF(UpdateLaw):
     on_rollback : {"learn", "forget"}
         What a test the loop rolls back leaves behind (:meth:`rejected`): its measurement, in Ĥ and
         in the Anderson step's past tests (default), or nothing.
-    relax_epsilon : bool
-        Relax the regularization, per frequency, to the model error the last test measured (default
-        True): λ(f) = min(ε σ², |Ĥ(f)|² δ(f)²), δ(f) the relative error of Ĥ's prediction of the last
-        drive change's response (smoothed like the secant sums), so the step never regularizes more
-        than ε says, and inverts fully where the rig has confirmed the model. False: λ = ε σ² at every
-        frequency. The blocked form keeps λ = ε σ². After a rollback, the pair back to the best drive (the
+    relax_epsilon : {"mmse", True, False}
+        Set the regularization, per frequency, from the model error the last test measured, δ(f) the
+        relative error of Ĥ's prediction of the last drive change's response (smoothed like the secant
+        sums). ``"mmse"``: λ(f) = |Ĥ(f)|² δ(f)², the minimum-mean-square step for a model error
+        of that size, kept within [:data:`MMSE_FLOOR` σ², σ²]: it inverts (nearly) fully where the rig has
+        confirmed the model and damps the step where a test showed the model wrong (a plant whose response
+        is partly not linear in the drive: tyres that leave the pad, saturating valves), so the iteration
+        does not chase what the model cannot predict. True (default): λ(f) = min(ε σ², |Ĥ(f)|² δ(f)²),
+        never more than ε says. False: λ = ε σ² at every frequency. The blocked form keeps λ = ε σ². After a rollback, the pair back to the best drive (the
         rolled-back pair reversed, which Ĥ has just learned) is not taken as a measurement of δ.
     pair_weight : {"equal", "power"}
         How the ``"lsq"`` update weights the (ΔU, ΔY) pairs (default ``"equal"``): each pair scaled to unit
@@ -204,7 +212,7 @@ class AdaptiveInverseFRF(UpdateLaw):
     def __init__(self, step: float = 1.0, epsilon: float = 1e-6, band_hz="model", taper_fraction: float = 0.1,
                  update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1, depth: int = 5,
                  window_s: float | None = 4.0, blocked: bool | None = None, block_fft: int | None = None,
-                 cg_iter: int = 10, on_rollback: str = "learn", relax_epsilon: bool = True,
+                 cg_iter: int = 10, on_rollback: str = "learn", relax_epsilon=True,
                  pair_weight: str = "equal", mean_gate_db: float | None = None):
         super().__init__()
         self.step = check_step(step, self.name)
@@ -241,10 +249,10 @@ class AdaptiveInverseFRF(UpdateLaw):
             raise DfidConfigError(f"adaptive-frf: on_rollback must be 'learn' or 'forget', got {on_rollback!r}",
                                   field="on_rollback")
         self.on_rollback = on_rollback
-        if relax_epsilon not in (True, False):
-            raise DfidConfigError(f"adaptive-frf: relax_epsilon must be True or False, got {relax_epsilon!r}",
+        if relax_epsilon not in (True, False, "mmse"):
+            raise DfidConfigError(f"adaptive-frf: relax_epsilon must be True, False or 'mmse', got {relax_epsilon!r}",
                                   field="relax_epsilon")
-        self.relax_epsilon = bool(relax_epsilon)
+        self.relax_epsilon = relax_epsilon if relax_epsilon == "mmse" else bool(relax_epsilon)
         if pair_weight not in ("equal", "power"):
             raise DfidConfigError(f"adaptive-frf: pair_weight must be 'equal' or 'power', got {pair_weight!r}",
                                   field="pair_weight")
@@ -544,12 +552,15 @@ class AdaptiveInverseFRF(UpdateLaw):
             self.model_error2 = np.where(said > 0, miss / said, np.inf)
 
     def _regularization(self, sig2: float):
-        """λ: ε σ², or per frequency min(ε σ², |Ĥ|² δ²) once a test has measured δ (``relax_epsilon``);
-        |Ĥ|² is the mean squared singular value, ‖Ĥ‖²_F / min(M, P)."""
+        """λ: ε σ², or per frequency once a test has measured δ (``relax_epsilon``) |Ĥ|² δ² clipped to
+        [:data:`MMSE_FLOOR` σ², σ²] (``"mmse"``) or min(ε σ², |Ĥ|² δ²) (True); |Ĥ|² is the mean squared
+        singular value, ‖Ĥ‖²_F / min(M, P)."""
         lam = self.epsilon * sig2
         if not self.relax_epsilon or self.model_error2 is None:
             return lam
         gain2 = np.sum(np.abs(self.h) ** 2, axis=(1, 2)) / min(self.h.shape[1:])
+        if self.relax_epsilon == "mmse":        # the minimum-mean-square λ, either way of ε σ²
+            return np.clip(gain2 * self.model_error2, MMSE_FLOOR * sig2, sig2)
         return np.minimum(lam, gain2 * self.model_error2)
 
     def correction(self, drive, error):
