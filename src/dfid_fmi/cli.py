@@ -402,10 +402,10 @@ def _add_run_parser(sub):
                     help=f"rig time the identification may take: probe, pilot, excitation and validation (default "
                          f"{BUDGET_PER_INPUT_S:g} s per input)")
     rp.add_argument("--identify-excitation", default=_ident.excitation, choices=list(EXCITATIONS),
-                    help=f"identification excitation (default {_ident.excitation}: band-limited white noise at the "
-                         "target's response level; test-level: the spectrum and level of the drive the target "
-                         "needs, estimated through a low-level white pilot, better where white noise at that "
-                         "level saturates the rig)")
+                    help=f"identification excitation (default {_ident.excitation}: white unless white noise at the "
+                         "target's response level would drive the rig more than twice the drive the target "
+                         "needs; white: band-limited white noise at that level; test-level: the spectrum and "
+                         "level of the drive the target needs, estimated through a low-level white pilot)")
     rp.add_argument("--step", type=float, help="mu_n for pt-fxlms, beta for the inverse methods (default 1)")
     rp.add_argument("--threshold-db", type=float, default=-40.0, help="stop at this NEE (default -40)")
     rp.add_argument("--threshold-on", default="nee_dyn", choices=sorted(THRESHOLD_ON),

@@ -299,10 +299,11 @@ class IdentificationSpec:
     budget_s : float, optional
         Rig time [s] a target-derived identification may take (probe, pilot, excitation, validation);
         default :data:`~dfid_fmi.identify.auto.BUDGET_PER_INPUT_S` per input.
-    excitation : {"white", "test-level"}
+    excitation : {"auto", "white", "test-level"}
         A target-derived identification's excitation: white noise in the target's band at the level that
-        gives the target's response RMS (default), or noise with the spectrum and level of the drive the
-        target needs, estimated through a low-level white pilot (:func:`~dfid_fmi.identify.auto.model_for_target`).
+        gives the target's response RMS, noise with the spectrum and level of the drive the target needs,
+        estimated through a low-level white pilot, or (``"auto"``, default) white unless its level would
+        overdrive the rig (:func:`~dfid_fmi.identify.auto.model_for_target`).
     n_taps : int, optional
         FIR length (default: from the pulse response when derived, else 1000).
     epochs, mu_n, nperseg, seed
@@ -314,7 +315,7 @@ class IdentificationSpec:
     band_hz: tuple | None = None
     duration_s: float | None = None
     budget_s: float | None = None
-    excitation: str = "white"
+    excitation: str = "auto"
     n_taps: int | None = None
     epochs: int = 100
     mu_n: float = 0.5

@@ -252,3 +252,28 @@ def test_the_test_level_excitation_is_rescaled_when_the_pilot_misjudges_the_gain
     got = np.sqrt(np.mean((y - model.operating_point) ** 2)) / auto["target_response_rms"]
     assert 1 / 1.6 < got < 1.6, (got, ratio, scale)
     assert rig.samples * rig.step_size <= auto["budget_s"] + 1e-9
+
+
+@pytest.mark.parametrize("name, kind, expected", [("road-2post", "mild", "test-level"), ("valve", "paper-like", "band-limited white")])
+def test_auto_identifies_at_the_test_level_where_white_noise_would_overdrive_the_rig(capsys, name, kind, expected):
+    """White noise matched to the response's RMS drives the two-post road simulator several times the drive its
+    acceleration target needs (most of it where the target needs little), so the default identification takes the
+    test-level excitation there; the valve's white level is about the drive it needs, and stays white. The probe
+    is played once either way."""
+    from dfid_fmi.identify.auto import OVERDRIVE_GATE
+    from dfid_fmi.zoo import zoo_rig, zoo_targets
+
+    class Recording(_Counting):
+        def play(self, drive):
+            self.lengths = getattr(self, "lengths", []) + [np.shape(drive)[0]]
+            return super().play(drive)
+
+    rig = Recording(zoo_rig(name))
+    model = model_for_target(rig, zoo_targets(name, duration_s=10.0)[kind], progress=True)
+    assert model.info["auto"]["excitation"] == expected
+    said = "identifying at the test's level and spectrum instead" in capsys.readouterr().err
+    assert said == (expected == "test-level")
+    probe_len = rig.lengths[0]
+    assert rig.lengths.count(probe_len) == 1 + 2 * len(rig.inputs)       # rest, then + and - per input: once
+    assert rig.samples * rig.step_size <= model.info["auto"]["budget_s"] + 1e-9
+    assert OVERDRIVE_GATE == 2.0

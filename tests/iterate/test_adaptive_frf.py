@@ -224,6 +224,12 @@ def test_mmse_regularization_damps_where_a_test_showed_the_model_wrong():
             assert np.max(lam) > 1e3 * law.epsilon * sig2        # damped beyond epsilon where mispredicted
             assert law.describe()["relax_epsilon"] == "mmse"
     assert best["mmse"] < best[True] - 3, best
+    law = AdaptiveInverseFRF()                    # relax_epsilon="auto": mmse on a test-level model, else capped
+    law.setup(model, target)
+    assert model.info["auto"]["excitation"] == "test-level" and law.describe()["relax_epsilon"] == "mmse"
+    model.info["auto"]["excitation"] = "band-limited white"
+    law.setup(model, target)
+    assert law.describe()["relax_epsilon"] is True
 
 
 def test_relax_epsilon_option_is_checked_and_described(model, target):

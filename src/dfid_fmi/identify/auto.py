@@ -56,7 +56,10 @@ def identification_budget_s(n_inputs: int, budget_s: float | None = None) -> flo
 
 
 #: excitation kinds of :func:`model_for_target` (the first is the default)
-EXCITATIONS = ("white", "test-level")
+EXCITATIONS = ("auto", "white", "test-level")
+#: ``excitation="auto"``: white unless the white level would drive an input more than this many times the drive
+#: the target needs (both through the probe's linearization): then the test-level excitation
+OVERDRIVE_GATE = 2.0
 #: the test-level identification's white pilot plays at this fraction of the level that would make the linearized
 #: rig's response RMS the target's (a low-level look at the plant: below its saturations)
 PILOT_LEVEL = 0.3
@@ -64,16 +67,21 @@ PILOT_LEVEL = 0.3
 
 def model_for_target(rig, target, *, method: str = "ls", duration_s: float | None = None, seed: int = 0,
                      n_taps: int | None = None, progress: bool = True, max_retries: int = 6,
-                     budget_s: float | None = None, limits=None, excitation: str = "white"):
+                     budget_s: float | None = None, limits=None, excitation: str = "auto"):
     """Identify a linear model whose excitation is chosen from the target.
 
     ``excitation="test-level"``: the model is identified at the test's level and spectrum,
     where the tests will run (:func:`_test_level_model`): a short low-level white pilot gives a first H1,
     its inverse applied to the target's spectrum gives the spectrum and level of the drive the target needs,
     and the excitation is noise with that spectrum (independent channels), never beyond ``limits`` (and the
-    input ranges the rig declares). ``excitation="white"`` (the default): band-limited white noise at the level
+    input ranges the rig declares). ``excitation="white"``: band-limited white noise at the level
     that makes the response's RMS the target's, as described below; it refuses, unplayed, an excitation beyond
-    the limits and retries it at half the level.
+    the limits and retries it at half the level. ``excitation="auto"`` (the default): white, unless the white
+    level would drive an input more than :data:`OVERDRIVE_GATE` times the drive the target needs (both estimated
+    through the probe's linearization, before anything but the probe is played): white noise matched to the
+    response's RMS then spends most of its drive where the target needs little (a road simulator whose
+    accelerations need small low-frequency strokes), saturating valves the test would not; the test-level
+    excitation is used instead, said.
 
     * band: :func:`target_band_hz` of the target;
     * FIR length: from a numeric pulse response, where it has decayed to 1e-4 of its peak (up to
@@ -111,13 +119,17 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     from ..iterate.limits import DriveLimits
 
     limits = DriveLimits.with_declared(limits, rig)
+    pulse, pilot, spent = None, None, 0.0
+    if excitation == "auto":
+        excitation, pulse, pilot, spent = _choose_excitation(rig, target, limits, seed, progress, budget_s)
     if excitation == "test-level":
         return _test_level_model(rig, target, method=method, duration_s=duration_s, seed=seed, n_taps=n_taps,
-                                 progress=progress, max_retries=max_retries, budget_s=budget_s, limits=limits)
+                                 progress=progress, max_retries=max_retries, budget_s=budget_s, limits=limits,
+                                 pulse=pulse, pilot=pilot, spent_s=spent or None)
     if limits is not None:
         rig = _Guarded(rig, limits)
     band = target_band_hz(target, rig.step_size)
-    pulse = _probe_pulse(rig, target.shape[0], limits)
+    pulse = pulse or _probe_pulse(rig, target.shape[0], limits)
     h = rig.step_size
     q = n_taps or _memory_taps(pulse.taps)
     m_n = len(rig.inputs)
@@ -134,6 +146,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
 
     given = duration_s is not None
     probe_s = (1 + 2 * m_n) * pulse.n_taps * h                      # numeric_linearization: rest + ± per input
+    probe_s = max(probe_s, spent)                                   # the overdrive check's pilot, if any
     if not given:
         duration_s = _plan(probe_s)
     q = _capped(q, _cap(duration_s), duration_s, h)
@@ -429,7 +442,8 @@ def _excitation_rms(rig, target, pulse, band, duration_s: float, seed: int):
 
 # --------------------------------------------------------------------------- identification at the test's level
 
-def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress, max_retries, budget_s, limits):
+def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress, max_retries, budget_s, limits,
+                      pulse=None, pilot=None, spent_s=None):
     """:func:`model_for_target` at the test's level and spectrum (see there); every drive played is inside
     ``limits`` (a :class:`~dfid_fmi.iterate.DriveLimits` or None).
 
@@ -441,9 +455,10 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
     """
     h, m_n = rig.step_size, len(rig.inputs)
     band = target_band_hz(target, h)
-    pulse = _probe_pulse(rig, target.shape[0], limits)
+    pulse = pulse or _probe_pulse(rig, target.shape[0], limits)
     q = n_taps or _memory_taps(pulse.taps)
-    probe_s = (1 + 2 * m_n) * pulse.n_taps * h
+    probe_s = (1 + 2 * m_n) * pulse.n_taps * h if spent_s is None else spent_s
+    share = 1.5 if pilot is None else 1.25          # the pilot (unless given) and the validation: a quarter each
     rms, want, _ = _excitation_rms(rig, target, pulse, band, 20.0, seed)
     check_excitation_level(rig, rms, want)
     rest = pulse.operating_point if pulse.info.get("at_rest") else None
@@ -451,23 +466,24 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
     if not fixed:                    # excitation + its silent tail + pilot (1/4) + validation (1/4), these two untailed
         q_fit = q
         for _ in range(3):           # the tail is rig time too: shorter taps leave more excitation
-            duration_s = max(10.0, (budget_s - probe_s - q_fit * h) / 1.5)
+            duration_s = max(10.0, (budget_s - probe_s - q_fit * h) / share)
             q_fit = min(q, _cap(duration_s, h, m_n))
     q = _capped(q, _cap(duration_s, h, m_n), duration_s, h)
     if not fixed:                    # the taps settled: the excitation takes what they leave
-        duration_s = max(10.0, (budget_s - probe_s - q * h) / 1.5 - 2 * h)     # less the records' rounding
+        duration_s = max(10.0, (budget_s - probe_s - q * h) / share - 2 * h)   # less the records' rounding
     dev_t = target - (rest if rest is not None else rig.play(np.zeros((target.shape[0], m_n))))
     dev_t = dev_t - dev_t.mean(axis=0)
-    pilot, response = _pilot(rig, PILOT_LEVEL * np.atleast_1d(rms), band, duration_s / 4, q, seed + 2, limits)
+    which = "the level pilot" if pilot is not None else f"the white pilot (at {PILOT_LEVEL:g} x the white level)"
+    pilot, response = pilot or _pilot(rig, PILOT_LEVEL * np.atleast_1d(rms), band, duration_s / 4, q, seed + 2, limits)
     on = pilot.shape[0]
     at_rest = np.broadcast_to(rest, response.shape) if rest is not None else rig.play(np.zeros_like(pilot))
     shapes, d_rms = _mimo_drive_shape(pilot[:on], response[:on] - at_rest[:on], dev_t, h, band)
     if progress:
         text = ", ".join(f"{r:.4g} {n}" for r, n in zip(d_rms, rig.inputs))
-        print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps; the white pilot "
-              f"({pilot.shape[0] * h:.3g} s at {PILOT_LEVEL:g} x the white level) estimates the drive the target "
-              f"needs: rms {text}; identifying with {duration_s:.3g} s of noise of that spectrum and level "
-              f"(and {duration_s / 4:.3g} s to validate)", file=sys.stderr, flush=True)
+        print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps; {which}, "
+              f"{pilot.shape[0] * h:.3g} s, estimates the drive the target needs: rms {text}; identifying with "
+              f"{duration_s:.3g} s of noise of that spectrum and level (and {duration_s / 4:.3g} s to validate)",
+              file=sys.stderr, flush=True)
     level, last = 1.0, None
     for attempt in range(max_retries):
         fresh = _limited(_shaped_mimo(shapes, d_rms * level, band, duration_s / 4, h, 0, seed + 1), limits, rig)
@@ -506,6 +522,37 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
 def _cap(seconds: float, h: float, m_n: int) -> int:
     """The longest FIR ``seconds`` of excitation support: four samples per unknown (M·Q per output)."""
     return max(64, int(seconds / h) // (4 * m_n))
+
+
+def _choose_excitation(rig, target, limits, seed: int, progress: bool, budget_s: float):
+    """``(excitation, probe, pilot, rig seconds spent)``: ``"test-level"`` when the white level would overdrive an
+    input (see :data:`OVERDRIVE_GATE`), else ``"white"``.
+
+    The white level is the one that gives the target's response RMS through the probe's linearization; the drive
+    the target needs, ``diag(H⁺ S_tt H⁺ᴴ)``, comes from the H1 of a low-level white pilot (:data:`PILOT_LEVEL` of
+    that level: below the saturations, where the probe's pulses may stick), the test-level identification's own
+    pilot. The probe and the pilot go on to the identification, so neither is played twice."""
+    h, m_n = rig.step_size, len(rig.inputs)
+    band = target_band_hz(target, h)
+    pulse = _probe_pulse(rig, target.shape[0], limits)
+    probe_s = (1 + 2 * m_n) * pulse.n_taps * h
+    rms, _, _ = _excitation_rms(rig, target, pulse, band, 20.0, seed)
+    rest = pulse.operating_point if pulse.info.get("at_rest") else None
+    at_rest = rest if rest is not None else rig.play(np.zeros((target.shape[0], m_n)))[0]
+    seconds = max(5.0, (budget_s - probe_s) / 6)                      # a quarter of the test-level excitation
+    u, y = _pilot(rig, PILOT_LEVEL * np.atleast_1d(rms), band, seconds, 0, seed + 2, limits)
+    dev_t = target - at_rest
+    _, need = _mimo_drive_shape(u, y - np.reshape(at_rest, (1, -1)), dev_t - dev_t.mean(axis=0), h, band)
+    ratio = np.atleast_1d(rms) / need
+    spent = probe_s + u.shape[0] * h
+    if np.max(ratio) > OVERDRIVE_GATE:
+        if progress:
+            text = ", ".join(f"{r:.2g} x on {n}" for r, n in zip(ratio, rig.inputs))
+            print(f"identify: white noise at the target's response level would drive the rig {text} the drive "
+                  f"the target needs (more than {OVERDRIVE_GATE:g} x): identifying at the test's level and "
+                  "spectrum instead", file=sys.stderr, flush=True)
+        return "test-level", pulse, (u, y), spent
+    return "white", pulse, None, spent
 
 
 def _level_ratio(u, y, rest, want: float):

@@ -171,15 +171,17 @@ class AdaptiveInverseFRF(UpdateLaw):
     on_rollback : {"learn", "forget"}
         What a test the loop rolls back leaves behind (:meth:`rejected`): its measurement, in Ĥ and
         in the Anderson step's past tests (default), or nothing.
-    relax_epsilon : {"mmse", True, False}
+    relax_epsilon : {"auto", "mmse", True, False}
         Set the regularization, per frequency, from the model error the last test measured, δ(f) the
         relative error of Ĥ's prediction of the last drive change's response (smoothed like the secant
         sums). ``"mmse"``: λ(f) = |Ĥ(f)|² δ(f)², the minimum-mean-square step for a model error
         of that size, kept within [:data:`MMSE_FLOOR` σ², σ²]: it inverts (nearly) fully where the rig has
         confirmed the model and damps the step where a test showed the model wrong (a plant whose response
         is partly not linear in the drive: tyres that leave the pad, saturating valves), so the iteration
-        does not chase what the model cannot predict. True (default): λ(f) = min(ε σ², |Ĥ(f)|² δ(f)²),
-        never more than ε says. False: λ = ε σ² at every frequency. The blocked form keeps λ = ε σ². After a rollback, the pair back to the best drive (the
+        does not chase what the model cannot predict. True: λ(f) = min(ε σ², |Ĥ(f)|² δ(f)²), never more
+        than ε says. ``"auto"`` (default): ``"mmse"`` on a model identified at the test's level because
+        white noise would have overdriven the rig (``model.info["auto"]["excitation"] == "test-level"``:
+        saturations are in play at the test's level, so the linear model's error is large), else True. False: λ = ε σ² at every frequency. The blocked form keeps λ = ε σ². After a rollback, the pair back to the best drive (the
         rolled-back pair reversed, which Ĥ has just learned) is not taken as a measurement of δ.
     pair_weight : {"equal", "power"}
         How the ``"lsq"`` update weights the (ΔU, ΔY) pairs (default ``"equal"``): each pair scaled to unit
@@ -212,7 +214,7 @@ class AdaptiveInverseFRF(UpdateLaw):
     def __init__(self, step: float = 1.0, epsilon: float = 1e-6, band_hz="model", taper_fraction: float = 0.1,
                  update: str = "lsq", smooth_hz: float = 0.5, edge_s: float = 0.1, depth: int = 5,
                  window_s: float | None = 4.0, blocked: bool | None = None, block_fft: int | None = None,
-                 cg_iter: int = 10, on_rollback: str = "learn", relax_epsilon=True,
+                 cg_iter: int = 10, on_rollback: str = "learn", relax_epsilon="auto",
                  pair_weight: str = "equal", mean_gate_db: float | None = None):
         super().__init__()
         self.step = check_step(step, self.name)
@@ -249,10 +251,11 @@ class AdaptiveInverseFRF(UpdateLaw):
             raise DfidConfigError(f"adaptive-frf: on_rollback must be 'learn' or 'forget', got {on_rollback!r}",
                                   field="on_rollback")
         self.on_rollback = on_rollback
-        if relax_epsilon not in (True, False, "mmse"):
-            raise DfidConfigError(f"adaptive-frf: relax_epsilon must be True, False or 'mmse', got {relax_epsilon!r}",
-                                  field="relax_epsilon")
-        self.relax_epsilon = relax_epsilon if relax_epsilon == "mmse" else bool(relax_epsilon)
+        if relax_epsilon not in (True, False, "mmse", "auto"):
+            raise DfidConfigError(f"adaptive-frf: relax_epsilon must be True, False, 'mmse' or 'auto', got "
+                                  f"{relax_epsilon!r}", field="relax_epsilon")
+        self.relax_option = relax_epsilon if relax_epsilon in ("mmse", "auto") else bool(relax_epsilon)
+        self.relax_epsilon = self.relax_option
         if pair_weight not in ("equal", "power"):
             raise DfidConfigError(f"adaptive-frf: pair_weight must be 'equal' or 'power', got {pair_weight!r}",
                                   field="pair_weight")
@@ -264,6 +267,10 @@ class AdaptiveInverseFRF(UpdateLaw):
         self.mean_gate_db = None if mean_gate_db is None else float(mean_gate_db)
 
     def _setup(self, model, target):
+        self.relax_epsilon = self.relax_option
+        if self.relax_option == "auto":      # mmse where the identification found white noise would overdrive the rig
+            auto = (getattr(model, "info", None) or {}).get("auto") or {}
+            self.relax_epsilon = "mmse" if auto.get("excitation") == "test-level" else True
         k = target.shape[0]
         q = model.taps.shape[0]
         n_exact = sfft.next_fast_len(2 * k + 2 * q, real=True)
@@ -644,6 +651,7 @@ class AdaptiveInverseFRF(UpdateLaw):
                 "window_s": self.window_s, "form": "blocked" if getattr(self, "is_blocked", False) else "exact",
                 "fft_points": int(getattr(self, "n_fft", 0)), "cg_iter": self.cg_iter,
                 "on_rollback": self.on_rollback, "relax_epsilon": self.relax_epsilon,
+                "relax_option": self.relax_option,
                 "pair_weight": self.pair_weight, "mean_gate_db": self.mean_gate_db,
                 "first_step_mean_left_on": list(getattr(self, "mean_gated_outputs", [])),
                 "secant_updates": int(getattr(self, "updates", 0))}
