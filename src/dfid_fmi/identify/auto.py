@@ -473,15 +473,14 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
         duration_s = max(10.0, (budget_s - probe_s - q * h) / share - 2 * h)   # less the records' rounding
     dev_t = target - (rest if rest is not None else rig.play(np.zeros((target.shape[0], m_n))))
     dev_t = dev_t - dev_t.mean(axis=0)
-    which = "the level pilot" if pilot is not None else f"the white pilot (at {PILOT_LEVEL:g} x the white level)"
     pilot, response = pilot or _pilot(rig, PILOT_LEVEL * np.atleast_1d(rms), band, duration_s / 4, q, seed + 2, limits)
     on = pilot.shape[0]
     at_rest = np.broadcast_to(rest, response.shape) if rest is not None else rig.play(np.zeros_like(pilot))
     shapes, d_rms = _mimo_drive_shape(pilot[:on], response[:on] - at_rest[:on], dev_t, h, band)
     if progress:
         text = ", ".join(f"{r:.4g} {n}" for r, n in zip(d_rms, rig.inputs))
-        print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps; {which}, "
-              f"{pilot.shape[0] * h:.3g} s, estimates the drive the target needs: rms {text}; identifying with "
+        print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps; the white pilot "
+              f"({pilot.shape[0] * h:.3g} s at {PILOT_LEVEL:g} x the white level) estimates the drive the target needs: rms {text}; identifying with "
               f"{duration_s:.3g} s of noise of that spectrum and level (and {duration_s / 4:.3g} s to validate)",
               file=sys.stderr, flush=True)
     level, last = 1.0, None
@@ -539,6 +538,7 @@ def _choose_excitation(rig, target, limits, seed: int, progress: bool, budget_s:
     rms, _, _ = _excitation_rms(rig, target, pulse, band, 20.0, seed)
     rest = pulse.operating_point if pulse.info.get("at_rest") else None
     at_rest = rest if rest is not None else rig.play(np.zeros((target.shape[0], m_n)))[0]
+    probe_s += 0.0 if rest is not None else target.shape[0] * h
     seconds = max(5.0, (budget_s - probe_s) / 6)                      # a quarter of the test-level excitation
     u, y = _pilot(rig, PILOT_LEVEL * np.atleast_1d(rms), band, seconds, 0, seed + 2, limits)
     dev_t = target - at_rest
