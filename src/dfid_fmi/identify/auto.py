@@ -122,6 +122,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     pulse, pilot, spent = None, None, 0.0
     if excitation == "auto":
         excitation, pulse, pilot, spent = _choose_excitation(rig, target, limits, seed, progress, budget_s)
+    gate_pilot = pilot
     if excitation == "test-level":
         return _test_level_model(rig, target, method=method, duration_s=duration_s, seed=seed, n_taps=n_taps,
                                  progress=progress, max_retries=max_retries, budget_s=budget_s, limits=limits,
@@ -226,6 +227,8 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
                               "excitation": "band-limited white" if shaped is None else "drive-shaped"}
         if shaped is not None:
             model.pilot_data = (pilot, response)
+        elif gate_pilot is not None and m_n == 1 and len(rig.outputs) == 1:
+            model.pilot_data = gate_pilot
         return model
     raise last
 
@@ -552,7 +555,7 @@ def _choose_excitation(rig, target, limits, seed: int, progress: bool, budget_s:
                   f"the target needs (more than {OVERDRIVE_GATE:g} x): identifying at the test's level and "
                   "spectrum instead", file=sys.stderr, flush=True)
         return "test-level", pulse, (u, y), spent
-    return "white", pulse, None, spent
+    return "white", pulse, (u, y), spent
 
 
 def _level_ratio(u, y, rest, want: float):
