@@ -229,6 +229,8 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
             model.pilot_data = (pilot, response)
         elif gate_pilot is not None and m_n == 1 and len(rig.outputs) == 1:
             model.pilot_data = gate_pilot
+        if progress:
+            _say_quality(model)
         return model
     raise last
 
