@@ -159,13 +159,15 @@ def test_without_a_model_stage_it_is_adaptive_frf_and_says_why(linear_rig, model
 
 
 def test_a_sticking_friction_carriage_takes_one_test():
-    """The zoo's friction carriage: the identification at the target's level (the level pilot) and the implicit
-    rate (a steep friction that sticks in free run) give a model that predicts the target's drive."""
+    """The zoo's friction carriage: the identification at the target's level (its probe's pulses stick, so white
+    noise at the response's level would drive it several times the drive the target needs: the overdrive gate
+    takes the test-level excitation) and the implicit rate (a steep friction that sticks in free run) give a model
+    that predicts the target's drive."""
     rig, target, model = _cell("friction", "broadband")
     law = make_law("lure-model", rig=rig, model=model)
     with_model = _run(rig, target, model, law, max_iter=3)
     secant = _run(rig, target, model, make_law("adaptive-frf", rig=rig, model=model), max_iter=3)
-    assert model.info["auto"]["pilot_ratio"] > 2.0 and law.lure.rate == "implicit"
+    assert model.info["auto"]["excitation"] == "test-level" and law.lure.rate == "implicit"
     n, n_secant = with_model.iterations_to_threshold, secant.iterations_to_threshold
-    # measured on this 10 s target: -41.5 dB at the first test; adaptive-frf -12.4 -17.1 -27.2 (pilot ratio 4.0)
+    # the Lur'e model's first test against adaptive-frf's three
     assert n is not None and n <= 2 and (n_secant is None or n < n_secant), (n, n_secant)
