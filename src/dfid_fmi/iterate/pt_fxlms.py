@@ -17,11 +17,9 @@ raw, in (input unit / output unit)² per sample, like the paper's 4.8e-9.
 The normalizing maximum is taken over the band the model's identification excited
 (:func:`excited_band_hz`, from the record the model keeps in ``model.data``), where the model's gain
 was measured. Outside that band an FIR fitted to band-limited noise is held by no measurement, and a
-least-squares fit puts there what the plant's harmonics and the fit's freedom leave: on the bundled
-suspension, ``dfid run``'s 1605-tap LS fit to 35 s of 0–9 Hz noise has a gain at 11.8 Hz 31 times the
-plant's, whose square is 2.3 times the largest in-band gain², so μ was 2.3 times too small and every
-in-band frequency that much slower (18 tests to −40 dB instead of 7 on the 8 s paper-like target).
-Where such an out-of-band gain² exceeds the in-band maximum, the correction is attenuated there by a
+least-squares fit puts there what the plant's harmonics and the fit's freedom leave, sometimes a gain
+far above the plant's; normalized by it, μ would be too small at every in-band frequency, and the
+iteration that much slower (``tests/iterate/test_pt_cli.py``). Where such an out-of-band gain² exceeds the in-band maximum, the correction is attenuated there by a
 zero-phase weight ``min(1, max_band σ² / σ_max(Ĝ(f))²)``, so that ``μ(f)·σ_max(Ĝ(f))² ≤ μₙ`` at
 every frequency (to the weight's ripple between its FFT grid's frequencies, about 1 %), as before:
 the iteration on the model stays stable everywhere for μₙ < 2. A model
