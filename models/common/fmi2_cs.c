@@ -4,6 +4,9 @@
  * built with it declare co-simulation only.
  * Built with -DMODEL_NO_FMU_STATE (for an FMU declaring canGetAndSetFMUstate="false"), the FMU-state
  * functions refuse with fmi2Error; without it the build is unchanged.
+ * Built with -DMODEL_RESET_KEEPS_STATE, fmi2Reset only rewinds the wrapper's state machine: the model
+ * keeps its variables and the next initialization does not recompute them, so the plant starts the
+ * next simulation where the last one ended (as the fmi2Reset of some exporters does).
  */
 #include <stdarg.h>
 #include <stdio.h>
@@ -26,6 +29,7 @@ typedef struct {
     void *model;
     double startTime;
     State state;
+    int keptState;   /* MODEL_RESET_KEEPS_STATE: reset without restoring the model's variables */
     int loggingOn;
     char *instanceName;
     fmi2CallbackFunctions functions;
@@ -147,7 +151,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     REQUIRE_INSTANCE();
     if (INST->state != ST_INITIALIZATION) return fail(INST, "%s called in the wrong state", "fmi2ExitInitializationMode");
-    if (model_init(INST->model, INST->startTime) != MODEL_OK) {
+    if (!INST->keptState && model_init(INST->model, INST->startTime) != MODEL_OK) {
         char buf[512];
         model_describe(INST->model, buf, sizeof(buf));
         return fail(INST, "invalid parameters: %s", buf);
@@ -164,7 +168,11 @@ fmi2Status fmi2Terminate(fmi2Component c) {
 
 fmi2Status fmi2Reset(fmi2Component c) {
     REQUIRE_INSTANCE();
+#ifdef MODEL_RESET_KEEPS_STATE
+    INST->keptState = 1;
+#else
     model_defaults(INST->model);
+#endif
     INST->startTime = 0.0;
     INST->state = ST_INSTANTIATED;
     return fmi2OK;

@@ -86,6 +86,20 @@ BUNDLED_MODELS: dict[str, dict[int, _FmuRecipe]] = {
         3: _FmuRecipe("float32in", "Float32In", "modelDescription3.xml", ("model.c",), 3,
                       wrapper="fmi3_cs_typed.c"),
     },
+    # Repeatability (models/repeat): an integrator whose fmi2Reset keeps its state (and that cannot
+    # save it), a backlash whose fmi2SetFMUstate does not restore its output, and a gain that drifts
+    # with every initialization in the process (no importer can repeat it).
+    "badreset": {
+        2: _FmuRecipe("repeat", "BadReset", "modelDescriptionBadReset.xml", ("integrator.c",), 2,
+                      defines=("MODEL_NO_FMU_STATE", "MODEL_RESET_KEEPS_STATE")),
+    },
+    "badstate": {
+        2: _FmuRecipe("repeat", "BadState", "modelDescriptionBadState.xml", ("backlash.c",), 2),
+    },
+    "unrepeatable": {
+        2: _FmuRecipe("repeat", "Unrepeatable", "modelDescriptionUnrepeatable.xml", ("drifting.c",), 2,
+                      defines=("MODEL_NO_FMU_STATE",)),
+    },
     # Explicit Euler, one step per communication step: unstable at its default 10 ms step.
     "euler": {
         2: _FmuRecipe("euler", "Euler", "modelDescription.xml", ("model.c",), 2),
