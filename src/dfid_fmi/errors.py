@@ -16,6 +16,7 @@ __all__ = [
     "DfidConfigError",
     "FmuLoadError",
     "FmuKindError",
+    "NotRepeatableError",
     "VariableError",
     "DriveError",
     "TimeSeriesError",
@@ -60,6 +61,34 @@ class FmuLoadError(DfidError):
 
 class FmuKindError(FmuLoadError):
     """The FMU is of a kind the rig cannot play (model exchange only, FMI 1.0, ...)."""
+
+
+class NotRepeatableError(FmuLoadError):
+    """The FMU does not give the same response to the same drive twice, even from a new instance.
+
+    Raised by :class:`dfid_fmi.FmuRig` when it is opened (see :mod:`dfid_fmi.rig.repeat`): a rig
+    whose second play of a drive differs from its first cannot be iterated on. The message names
+    the FMU and the first differing sample.
+
+    Attributes
+    ----------
+    step : int
+        The first drive row whose response differs.
+    time : float
+        Its time [s].
+    channel : str or None
+        The first response channel that differs at that row (None when the second play failed).
+    values : tuple of float
+        (first play, second play) of that channel at that row.
+    """
+
+    def __init__(self, message: str, *, step: int, time: float, channel: str | None = None,
+                 values: tuple = ()):
+        super().__init__(message)
+        self.step = step
+        self.time = time
+        self.channel = channel
+        self.values = tuple(values)
 
 
 class VariableError(DfidConfigError):

@@ -7,8 +7,9 @@
 * The batch runs in a numba loop calling the FMU's C functions through their addresses
   (:mod:`dfid_fmi.rig._fastloop`), or, with ``playback="fmpy"``, through fmpy's wrappers.
 * Every play starts from the state saved after initialization (or, for FMUs that cannot save
-  their state, after a reset and a new initialization): the same drive gives the same response
-  bit for bit. A failing step raises :class:`~dfid_fmi.errors.StepError`, a diverging response
+  their state, after a reset and a new initialization; or from a new instance when neither brings
+  the FMU back): the same drive gives the same response bit for bit. That is checked with a short
+  probe drive when the FMU is opened (:mod:`dfid_fmi.rig.repeat`). A failing step raises :class:`~dfid_fmi.errors.StepError`, a diverging response
   :class:`~dfid_fmi.errors.DivergenceError` (:mod:`dfid_fmi.rig.divergence`), both with the rows
   computed before it in ``.partial_response``.
 
@@ -21,18 +22,20 @@ from __future__ import annotations
 
 import os
 import shutil
+import sys
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import DfidConfigError, DivergenceError, FmuLoadError, StepError, VariableError
+from ..errors import DfidConfigError, DivergenceError, FmuLoadError, NotRepeatableError, StepError, VariableError
 from . import _fastloop as fl
 from .adapters import INTERFACES, Fmi2Adapter, Fmi3Adapter, FmiAdapter, fmi_adapter
 from .archive import extract_fmu, read_fmu_description
 from .base import Rig, as_seconds
 from .divergence import DIVERGENCE_FACTOR, GROWTH_FACTOR, DivergenceMonitor, likely_cause, oscillates
 from .me import check_me_substeps
+from .repeat import PROBE_SAMPLES, RESET_MODES, difference_text, first_difference, probe_drive
 from .stepsize import declared_step, resolve_step_size
 from .variables import IoPlan, VariableTable
 
@@ -49,7 +52,10 @@ class FmuRig(Rig):
     The FMU is instantiated once and initialized once; its initial state is saved with
     ``GetFMUstate`` and restored before every :meth:`play` (or, for FMUs that cannot save state,
     reset and initialized again), so each batch starts from the same state and gives bit-identical
-    responses for the same drive. See :mod:`dfid_fmi.rig.base` for the sample convention.
+    responses for the same drive. When it is opened, the rig checks that with a short probe drive
+    played twice; an FMU whose restore or reset does not bring it back is re-created for every
+    play instead (said once on stderr), and one that never repeats is refused
+    (:mod:`dfid_fmi.rig.repeat`). See :mod:`dfid_fmi.rig.base` for the sample convention.
 
     Parameters
     ----------
@@ -87,6 +93,10 @@ class FmuRig(Rig):
         Stop a play whose response diverges with :class:`~dfid_fmi.errors.DivergenceError`
         (default True; the rule is in :mod:`dfid_fmi.rig.divergence`). A model-exchange state that
         becomes NaN/inf always stops the play (the integration cannot go on).
+    check_repeatability : bool
+        Play the probe drive of :mod:`dfid_fmi.rig.repeat` twice when opening (default True) and
+        fall back to a reset or a new instance per play when the second play differs. With False
+        the FMU's declaration (``canGetAndSetFMUstate``) alone picks the mode.
 
     Attributes
     ----------
@@ -98,23 +108,37 @@ class FmuRig(Rig):
         RK4 sub-steps per step (model exchange).
     units : dict
         ``{channel: unit}`` as declared.
+    reset_mode : {"state", "reset", "reinstantiate"}
+        How every play brings the FMU back to its initial state (:mod:`dfid_fmi.rig.repeat`):
+        restore the saved FMU state, reset and initialize again, or free the instance and create
+        a new one.
+    repeatability_checked : bool
+        Whether the probe confirmed that ``reset_mode`` repeats the first play bit for bit (False
+        when the check was switched off, or the probe drive itself made the FMU fail).
 
     Raises
     ------
     FmuLoadError, FmuKindError, VariableError, DfidConfigError
         With a message naming the file, variable or parameter.
+    NotRepeatableError
+        The FMU does not repeat the probe's response even from a new instance.
     """
 
     def __init__(self, path: str | os.PathLike, inputs: Sequence[str] | None = None,
                  outputs: Sequence[str] | None = None, step_size: float | None = None,
                  start_values: Mapping[str, object] | None = None, *, playback: str = "fast",
                  start_time: float | None = None, interface: str = "auto", me_substeps: int | None = None,
-                 check_divergence: bool = True):
+                 check_divergence: bool = True, check_repeatability: bool = True):
         self.path = Path(path)
         self._fmi = None
         self._tmpdir = None
         self._state = None
         self._messages: list[str] = []
+        self._unzip = None
+        #: how every play brings the FMU back: "state", "reset" or "reinstantiate" (see dfid_fmi.rig.repeat)
+        self.reset_mode = "reset"
+        #: whether the probe of dfid_fmi.rig.repeat confirmed reset_mode
+        self.repeatability_checked = False
         self._check_options(playback, interface, me_substeps)
         self.playback = playback
         md = read_fmu_description(self.path)
@@ -141,7 +165,7 @@ class FmuRig(Rig):
         self._start_plan = self._table.start_plan(self.start_values)
         self._io = IoPlan.build(self._in, self._out, self._table)
         self._monitor = DivergenceMonitor([c.nominal for c in self._out], enabled=check_divergence)
-        self._open()
+        self._open(check_repeatability)
 
     @property
     def units(self) -> dict[str, str]:
@@ -188,7 +212,7 @@ class FmuRig(Rig):
         self._messages.append(f"[{_STATUS.get(status, status)}] {message.decode('utf-8', 'replace')}")
         del self._messages[:-50]
 
-    def _open(self):
+    def _open(self, check_repeatability: bool = True):
         import fmpy
         from fmpy.fmi1 import FMICallException
 
@@ -203,12 +227,17 @@ class FmuRig(Rig):
             self.close()
             raise FmuLoadError(f"FMU {self.path} has no binary for this platform ({plat}); it has "
                                f"{have or 'no binaries'}. Rebuild or re-export it for {plat}")
+        self._unzip = unzip
         try:
             self._fmi.load(unzip, ident, md.guid)
             self._fmi.initialize(self.start_time, self._start_plan)
             self._read_unselected_inputs()
             if self._fmi.can_save_state:
                 self._state = self._fmi.get_state()
+            self.reset_mode = "state" if self._state is not None else "reset"
+            self._needs_reinit = False
+            if check_repeatability:
+                self._check_repeatability()
         except (FmuLoadError, VariableError):
             self.close()
             raise
@@ -217,7 +246,6 @@ class FmuRig(Rig):
             self.close()
             what = "failed to initialize" if isinstance(exc, FMICallException) else "cannot be loaded"
             raise FmuLoadError(f"FMU {self.path} {what}: {exc}" + (f" FMU log: {msgs}" if msgs else "")) from None
-        self._needs_reinit = False
 
     def _read_unselected_inputs(self) -> None:
         """Array input elements that are not channels keep the value the FMU has after initialization."""
@@ -226,14 +254,123 @@ class FmuRig(Rig):
                 group.buf[:] = self._fmi.get_values(group.dtype, group.vrs.tolist(), group.buf.size)
 
     def _restore(self):
-        """Bring the FMU back to its initial state."""
-        if self._needs_reinit or self._state is None:
+        """Bring the FMU back to its initial state, the way :attr:`reset_mode` says."""
+        mode = self.reset_mode
+        if mode == "reinstantiate":
+            self._recreate()
+        elif mode == "reset" or self._needs_reinit:
             self._fmi.reset()
             self._fmi.initialize(self.start_time, self._start_plan)
-            self._needs_reinit = False
-        if self._state is not None:
+        self._needs_reinit = False
+        if mode == "state":
             self._fmi.set_state(self._state)
         self._fmi.prepare_play()
+
+    def _recreate(self):
+        """Free the instance and create a new one from the unpacked folder, set up and initialized.
+
+        fmpy's ``freeInstance`` also unloads the shared library and an fmpy FMU object keeps its one
+        library handle, so the adapter makes a new fmpy object (a new load of the library) and binds
+        the fast loop's C functions to it again.
+        """
+        from fmpy.fmi1 import FMICallException
+
+        self._fmi.close()
+        try:
+            self._fmi.load(self._unzip, self._fmi.interface.modelIdentifier, self.model_description.guid)
+            self._fmi.initialize(self.start_time, self._start_plan)
+        except FMICallException:
+            raise
+        except Exception as exc:  # noqa: BLE001 - loading errors from fmpy / ctypes
+            raise FmuLoadError(f"FMU {self.path.name} could not be instantiated again: {exc}") from None
+
+    # ------------------------------------------------------------------ repeatability
+
+    def _probe_play(self, drive: np.ndarray, restore: bool) -> tuple[np.ndarray, int | None]:
+        """One play of the probe drive (after :meth:`_restore` when ``restore``): (response, failed row or None)."""
+        from fmpy.fmi1 import FMICallException
+
+        out = np.zeros((drive.shape[0], len(self.outputs)), dtype=np.float64)
+        quiet = DivergenceMonitor(self._monitor.nominal, enabled=False)
+        play = self._fmi.play_fast if self.playback == "fast" else self._fmi.play_fmpy
+        try:
+            if restore:
+                self._restore()
+            else:
+                self._fmi.prepare_play()
+            status, k, phase, _ = play(self._io, drive, out, self.start_time, self.step_size, quiet)
+        except FMICallException:
+            status, k, phase = 1, 0, -1
+        if status != 0 or phase != 0:
+            self._needs_reinit = True
+            return out, k
+        return out, None
+
+    def _probe(self) -> np.ndarray:
+        """The probe drive of :func:`~dfid_fmi.rig.repeat.probe_drive` for this rig's inputs."""
+        centers = np.zeros(len(self._in))
+        for group in (self._io.in64, self._io.in32):
+            if group.vrs.size:
+                try:
+                    values = np.asarray(self._fmi.get_values(group.dtype, group.vrs.tolist(), group.buf.size),
+                                        dtype=np.float64)
+                except Exception:  # noqa: BLE001 - an FMU that does not answer for its inputs: probe around 0
+                    continue
+                sel = group.cols >= 0
+                centers[group.cols[sel]] = values[sel]
+        declared = self.input_range
+        ranges = [declared.get(c.name, (-np.inf, np.inf)) for c in self._in]
+        return probe_drive(centers, ranges, [c.nominal for c in self._in])
+
+    def _check_repeatability(self) -> None:
+        """Play the probe from the fresh instance, then after each way back until one repeats it bit for bit."""
+        drive = self._probe()
+        first, failed = self._probe_play(drive, restore=False)
+        if failed is not None:      # the probe itself makes the FMU fail: nothing to compare
+            return
+        modes = RESET_MODES[RESET_MODES.index(self.reset_mode):]
+        tried = []
+        for mode in modes:
+            self.reset_mode = mode
+            again, failed = self._probe_play(drive, restore=True)
+            if failed is None:
+                where = first_difference(first, again)
+                if where is None:
+                    break
+                what = "play 2 differed from play 1 at " + difference_text(first, again, where, self.outputs,
+                                                                          self.start_time, self.step_size)
+            else:
+                where = (failed, None)
+                what = f"play 2 failed at sample {failed}, t = {self.start_time + failed * self.step_size:g} s"
+            tried.append((mode, what, where, first, again))
+        else:
+            self._refuse(tried[-1])
+        self.repeatability_checked = True
+        if self.reset_mode != "state" and self._state is not None:
+            self._fmi.free_state(self._state)
+            self._state = None
+        if tried:
+            self._say_fallback(tried)
+
+    def _say_fallback(self, tried) -> None:
+        failed = [mode for mode, *_ in tried]
+        how = {"state": "setting its saved FMU state", "reset": "its reset"}
+        subject = " nor ".join(how[m] for m in failed)
+        verb = "restores" if len(failed) > 1 else "does not restore"
+        subject = f"neither {subject}" if len(failed) > 1 else subject
+        then = {"reset": "every play resets and initializes it instead",
+                "reinstantiate": "every play re-creates the instance"}[self.reset_mode]
+        print(f"FMU {self.path.name}: {subject} {verb} its state ({tried[0][1]}); {then}", file=sys.stderr,
+              flush=True)
+
+    def _refuse(self, last) -> None:
+        _, what, (k, j), first, again = last
+        t = self.start_time + k * self.step_size
+        channel = self.outputs[j] if j is not None else None
+        values = (float(first[k, j]), float(again[k, j])) if j is not None else ()
+        raise NotRepeatableError(
+            f"FMU {self.path.name} does not give the same response to the same drive twice, even from a new "
+            f"instance ({what}): it cannot be used as a rig", step=k, time=t, channel=channel, values=values)
 
     # ------------------------------------------------------------------ playback
 
