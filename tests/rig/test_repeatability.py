@@ -216,3 +216,22 @@ def test_probe_that_makes_the_fmu_fail_leaves_the_declared_mode(badreset_path, m
         assert rig._needs_reinit
     finally:
         rig.close()
+
+
+def test_a_reset_that_fails_falls_back_to_a_new_instance(monkeypatch, capsys):
+    """An FMU whose fmi2Reset returns an error is re-created for every play instead (and says why)."""
+    from fmpy.fmi1 import FMICallException
+
+    def failing_reset(self):
+        raise FMICallException("fmi2Reset", 3)
+
+    monkeypatch.setattr(FmiAdapter, "reset", failing_reset)
+    rig = FmuRig(conformance_fmu("nosave", 2), step_size=1e-3)
+    try:
+        assert rig.reset_mode == "reinstantiate" and rig.repeatability_checked
+        lines = _stderr_lines(capsys)
+        assert len(lines) == 1 and "NoSave.fmu" in lines[0] and "fmi2Reset" in lines[0]
+        d = _drive(rig, 100)
+        assert np.array_equal(rig.play(d), rig.play(d))
+    finally:
+        rig.close()

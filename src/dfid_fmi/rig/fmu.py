@@ -286,8 +286,11 @@ class FmuRig(Rig):
 
     # ------------------------------------------------------------------ repeatability
 
-    def _probe_play(self, drive: np.ndarray, restore: bool) -> tuple[np.ndarray, int | None]:
-        """One play of the probe drive (after :meth:`_restore` when ``restore``): (response, failed row or None)."""
+    def _probe_play(self, drive: np.ndarray, restore: bool) -> tuple[np.ndarray, tuple[int, str] | None]:
+        """One play of the probe drive (after :meth:`_restore` when ``restore``).
+
+        Returns the response and None, or, when the FMU failed, the row and what failed.
+        """
         from fmpy.fmi1 import FMICallException
 
         out = np.zeros((drive.shape[0], len(self.outputs)), dtype=np.float64)
@@ -298,12 +301,13 @@ class FmuRig(Rig):
                 self._restore()
             else:
                 self._fmi.prepare_play()
-            status, k, phase, _ = play(self._io, drive, out, self.start_time, self.step_size, quiet)
-        except FMICallException:
-            status, k, phase = 1, 0, -1
+        except FMICallException as exc:
+            self._needs_reinit = True
+            return out, (0, f"bringing it back to its initial state failed: {exc}")
+        status, k, phase, _ = play(self._io, drive, out, self.start_time, self.step_size, quiet)
         if status != 0 or phase != 0:
             self._needs_reinit = True
-            return out, k
+            return out, (k, f"play 2 failed at sample {k}, t = {self.start_time + k * self.step_size:g} s")
         return out, None
 
     def _probe(self) -> np.ndarray:
@@ -340,8 +344,7 @@ class FmuRig(Rig):
                 what = "play 2 differed from play 1 at " + difference_text(first, again, where, self.outputs,
                                                                           self.start_time, self.step_size)
             else:
-                where = (failed, None)
-                what = f"play 2 failed at sample {failed}, t = {self.start_time + failed * self.step_size:g} s"
+                where, what = (failed[0], None), failed[1]
             tried.append((mode, what, where, first, again))
         else:
             self._refuse(tried[-1])
