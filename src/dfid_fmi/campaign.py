@@ -15,7 +15,9 @@ File format (see ``examples/campaign_paper.toml``)::
                           ("total" | "every"), max_iter (50), patience, damage_band, damage_exponent,
                           rollback_margin_db, min_scale, slices ([[t0, t1], ...]), noise_db,
                           noise_seed, drive_format ("csv" | "drv" | "drv-int16"),
-                          abort_response = {output = limit or [low, high]}, ramp = [-12, 3]
+                          abort_response = {output = limit or [low, high]}, ramp = [-12, 3],
+                          target_shift (samples, or {output = samples}; -1: a target made with
+                          fmpy.simulate_fmu, see docs/fmu-conventions.md)
     [plants.NAME]         fmu (path relative to the file, or a bundled name), inputs, outputs,
                           step_size, start = {param = value}, identification = {...} (overrides),
                           limits = {amplitude = {F = 3000}, rate = {F = 2e5}, rms = ...},
@@ -54,7 +56,8 @@ from .files import atomic_write
 __all__ = ["CampaignError", "Campaign", "CaseSpec", "load_campaign", "run_campaign"]
 
 #: [campaign] keys: run settings (RunSpec fields), stop-rule fields and rollback fields
-_RUN_KEYS = {"slices", "noise_db", "noise_seed", "damage_exponent", "drive_format", "abort_response", "ramp", "srs_damping"}
+_RUN_KEYS = {"slices", "noise_db", "noise_seed", "damage_exponent", "drive_format", "abort_response", "ramp", "srs_damping",
+             "target_shift"}
 _STOP_KEYS = {"threshold_db": "threshold_db", "threshold_on": "threshold_on", "stop_rule": "rule",
               "max_iter": "max_iter", "patience": "patience", "damage_band": "damage_band",
               "min_improvement_db": "min_improvement_db", "accept": "accept", "accept_mode": "accept_mode"}

@@ -175,6 +175,40 @@ def _run_spec(args):
                     accept_mode="and" if args.accept_and_threshold else "instead",
                     damage_band=_parse_range(args.damage_band, "--damage-band", "A:B"))
     law_options = {} if args.step is None else {"step": args.step}
+    shift = _parse_target_shift(args.target_shift)
+    try:
+        return _build_run_spec(args, target, stop, law_options, shift)
+    except DfidConfigError as exc:
+        if exc.field != "target_shift":
+            raise
+        raise DfidConfigError("--target-shift" + str(exc)[len("target_shift"):], field="--target-shift") from None
+
+
+def _parse_target_shift(items):
+    """--target-shift N | NAME=N items -> N (every channel), {name: N} or 0; the text must be an integer."""
+    if not items:
+        return 0
+    out = {}
+    for item in items:
+        name, _, text = item.rpartition("=")
+        try:
+            n = int(text.strip())
+        except ValueError:
+            raise DfidConfigError(f"--target-shift {item}: {text.strip()!r} is not an integer number of samples "
+                                  "(N or OUTPUT=N; -1 moves the target one sample earlier)",
+                                  field="--target-shift") from None
+        out[name.strip() or None] = n
+    if None in out:
+        if len(out) > 1:
+            raise DfidConfigError("--target-shift: give N for every channel or OUTPUT=N per channel, not both",
+                                  field="--target-shift")
+        return out[None]
+    return out
+
+
+def _build_run_spec(args, target, stop, law_options, shift):
+    from .spec import IdentificationSpec, LawSpec, RunSpec
+
     return RunSpec(plant=_plant_spec(args, outputs=args.output or target.columns()), target=target,
                    law=LawSpec(args.method, law_options), identification=IdentificationSpec(
                        method=args.identify_method, budget_s=args.identify_seconds, excitation=args.identify_excitation),
@@ -182,7 +216,8 @@ def _run_spec(args):
                                                              for s in args.slice or []),
                    noise_db=args.noise_db, noise_seed=args.noise_seed, damage_exponent=args.damage_exponent,
                    drive_format=args.drive_format, drive0=args.drive0, abort_response=_parse_abort(args.abort_response),
-                   ramp=_parse_range(args.ramp, "--ramp", "START_DB:STEP_DB, e.g. -12:3"), srs_damping=args.srs)
+                   ramp=_parse_range(args.ramp, "--ramp", "START_DB:STEP_DB, e.g. -12:3"), srs_damping=args.srs,
+                   target_shift=shift)
 
 
 def _resumed_spec(args):
@@ -421,6 +456,11 @@ def _add_run_parser(sub):
                     help="with --accept: the NEE threshold must be met as well")
     rp.add_argument("--slice", action="append", metavar="T0:T1", help="adapt only in this interval [s], repeatable")
     rp.add_argument("--resample", action="store_true", help="interpolate a target at another step onto the rig's")
+    rp.add_argument("--target-shift", action="append", metavar="N|OUTPUT=N",
+                    help="shift the target by N samples before the run (target[k - N]; -1 moves it one sample "
+                         "earlier, the end repeating the last sample), for every channel or one output, "
+                         "repeatable: -1 aligns a target made with fmpy.simulate_fmu (one sample late on "
+                         "feedthrough outputs) with this project's convention; the run says when it sees a lag")
     rp.add_argument("--limit-amplitude", action="append", metavar="INPUT=MAX", help="largest |drive| (input units)")
     rp.add_argument("--limit-rate", action="append", metavar="INPUT=MAX", help="largest |d drive/dt| (units/s)")
     rp.add_argument("--limit-rms", action="append", metavar="INPUT=MAX", help="largest drive RMS (input units)")
@@ -534,7 +574,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: options whose value may start with "-" (``--ramp -12:3``), which argparse would take for an option
-_NEGATIVE_VALUE_OPTIONS = ("--ramp", "--band", "--slice", "--damage-band")
+_NEGATIVE_VALUE_OPTIONS = ("--ramp", "--band", "--slice", "--damage-band", "--target-shift")
 
 
 def _join_negative_values(argv: list) -> list:

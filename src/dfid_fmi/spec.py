@@ -425,6 +425,11 @@ class RunSpec:
         ``{output: limit}`` (|y| <= limit) or ``{output: (low, high)}``: a test whose response
         leaves these ends the run, and a drive predicted to leave them is not played
         (:class:`~dfid_fmi.iterate.limits.ResponseLimits`).
+    target_shift : int or dict, optional
+        Shift the target by this many samples before the run, for every channel or ``{output: N}``:
+        ``shifted[k] = target[k − N]``, so ``−1`` moves every sample one row earlier (the vacated rows
+        repeat the edge sample); ``−1`` aligns a target made with ``fmpy.simulate_fmu`` on its
+        feedthrough channels with this project's sample convention (:mod:`dfid_fmi.alignment`).
     """
 
     plant: PlantSpec
@@ -443,6 +448,7 @@ class RunSpec:
     abort_response: dict = field(default_factory=dict)
     ramp: tuple | None = None
     srs_damping: float | None = None
+    target_shift: object = 0
 
     def __post_init__(self):
         from .io import DRIVE_FORMATS
@@ -486,11 +492,38 @@ class RunSpec:
             _fail("srs_damping", f"must be a damping ratio in (0, 1), got {self.srs_damping!r}")
         if self.stop.accept and "srs_db" in self.stop.accept and self.srs_damping is None:
             _fail("accept", "the srs_db criterion needs srs_damping (--srs)")
+        self._check_target_shift()
         if self.ramp is not None:
             from .iterate.loop import ramp_levels
 
             ramp_levels(self.ramp)
             set_(self, "ramp", tuple(float(v) for v in self.ramp))
+
+    def _check_target_shift(self):
+        """``target_shift`` as an int or ``{output: int}``, checked against the outputs and a target file's rows."""
+        from .alignment import parse_shift
+
+        value = self.target_shift
+        if isinstance(value, dict):
+            value = {str(k): v for k, v in value.items()}
+        outputs = self.plant.outputs or (tuple(value) if isinstance(value, dict) else ())
+        rows = None
+        if self.target.file is not None and (value if not isinstance(value, dict) else any(value.values())):
+            from .io import read_timeseries
+
+            rows = len(read_timeseries(self.target.file)[0])
+        parse_shift(value, outputs, rows)
+        if isinstance(value, dict):
+            value = {k: int(v) for k, v in value.items()}
+        else:
+            value = int(value)
+        object.__setattr__(self, "target_shift", value)
+
+    def target_shifts(self, outputs, n_rows: int) -> np.ndarray:
+        """The per-output shifts (P,) for a target of ``n_rows`` rows (:func:`~dfid_fmi.alignment.parse_shift`)."""
+        from .alignment import parse_shift
+
+        return parse_shift(self.target_shift, outputs, n_rows)
 
     def response_limits(self):
         """The abort limits as :class:`~dfid_fmi.iterate.limits.ResponseLimits`, or None."""
@@ -582,6 +615,11 @@ def execute(spec: RunSpec, out_dir, *, rig=None, model=None, target=None, law=No
         if target is None:
             target = load_target(spec.target, rig)
         check_target(target, rig.outputs, rig.step_size, where=spec.target.file or f"preset {spec.target.preset}")
+        shifts = spec.target_shifts(rig.outputs, target.shape[0])
+        if np.any(shifts):
+            from .alignment import shift_target
+
+            target = shift_target(target, shifts)
         if drive0 is None and spec.drive0 is not None:
             drive0 = _read_drive0(spec.drive0, rig, target.shape[0])
         done = folder.claim(_fingerprint(spec, target, drive0, model, law), spec.to_dict(), resume=resume,
@@ -602,10 +640,13 @@ def execute(spec: RunSpec, out_dir, *, rig=None, model=None, target=None, law=No
             if progress:
                 print(f"resuming {out}: replaying {done} recorded test(s), then playing from test {done} on",
                       file=sys.stderr, flush=True)
+        lag = {}
         result, status, error = _iterate(spec, play_rig, target, law, model, drive0, folder, keep_responses,
-                                         progress, counter=rig)
+                                         progress, counter=rig, lag=lag)
     _write_outputs(spec, result, out)
     summary = _summary(spec, result, model, status, error, time.perf_counter() - t0)
+    summary["target_shift"] = spec.target_shift
+    summary["target_lag"] = lag or None
     if isinstance(play_rig, ReplayRig):   # a resumed run: its first tests came from the record, not the rig
         summary["resume"] = {"recorded_tests": len(play_rig.drives), "replayed_tests": int(play_rig.replayed)}
     write_json(out / "summary.json", summary)
@@ -743,15 +784,37 @@ def _say_rectifying(spec, model) -> None:
           f"{what}", file=sys.stderr)
 
 
-def _iterate(spec, rig, target, law, model, drive0, folder, keep_responses, progress, counter=None):
+#: the response of the test a lag is estimated from has at least this dynamic RMS re the target's
+_LAG_MIN_LEVEL = 0.1
+
+
+def _check_lag(target, response, outputs, test: int, lag: dict, progress: bool) -> None:
+    """Estimate the target's lag from the first test with a dynamic response (into ``lag``); say it on stderr."""
+    from .alignment import estimate_lag
+
+    dyn = lambda x: float(np.sqrt(np.mean((x - x.mean(axis=0)) ** 2)))   # noqa: E731
+    if dyn(response) < _LAG_MIN_LEVEL * dyn(target):
+        return                               # the rig at rest (a zero first drive): nothing to time
+    found = estimate_lag(target, response, outputs)
+    lag.update(test=test, overall=found["overall"], message=found["message"],
+               channels={name: c["lag"] for name, c in found["channels"].items()},
+               nee_db={name: c["nee_db"] for name, c in found["channels"].items()})
+    if progress and found["message"]:
+        print(f"alignment (test {test}): {found['message']}", file=sys.stderr, flush=True)
+
+
+def _iterate(spec, rig, target, law, model, drive0, folder, keep_responses, progress, counter=None, lag=None):
     from .errors import DfidAborted, DfidInterrupted
     from .iterate import run_dfid
 
     time_ = rig.time(target.shape[0])
 
     done = folder.state.get("completed_tests", 0)
+    lag = {} if lag is None else lag
 
     def on_test(it, drive, response, best):
+        if not lag:
+            _check_lag(target, response, rig.outputs, it, lag, progress)
         if it < done:
             return                           # a replayed test: on disk and in the state already
         folder.commit(it, drive, response, best, time=time_, inputs=rig.inputs, outputs=rig.outputs,
