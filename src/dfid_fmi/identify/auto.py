@@ -579,7 +579,8 @@ def _refit_with(model, rig, fresh, fresh_y, method, q, rest, progress):
     both.quality["fresh"] = model.quality["fresh"]
     both.info.update({k: v for k, v in model.info.items() if k not in both.info})
     both.info["fresh_per_output_db"] = model.info.get("fresh_per_output_db")
-    both.info["auto"] = dict(model.info["auto"], refit_with_validation=True)
+    both.info["auto"] = dict(model.info["auto"], refit_with_validation=True,
+                             records=[int(u0.shape[0]), int(fresh.shape[0])])   # rows of model.data: fit, validation
     if progress:
         print(f"identify: the validation record joins the fit ({fresh.shape[0] * rig.step_size:.3g} s more at the "
               f"test's level); the quality above is the one measured on it before", file=sys.stderr, flush=True)
