@@ -203,6 +203,7 @@ class FmuRig(Rig):
             self.close()
             raise FmuLoadError(f"FMU {self.path} has no binary for this platform ({plat}); it has "
                                f"{have or 'no binaries'}. Rebuild or re-export it for {plat}")
+        cwd = os.getcwd()
         try:
             self._fmi.load(unzip, ident, md.guid)
             self._fmi.initialize(self.start_time, self._start_plan)
@@ -213,6 +214,9 @@ class FmuRig(Rig):
             self.close()
             raise
         except Exception as exc:  # noqa: BLE001 - FMICallException and loading errors from fmpy / ctypes
+            # fmpy changes into the binary's folder to load it and does not change back when loading
+            # fails; close() then deletes that folder and would leave the process in no directory
+            os.chdir(cwd)
             msgs = "; ".join(self._messages[-5:])
             self.close()
             what = "failed to initialize" if isinstance(exc, FMICallException) else "cannot be loaded"
