@@ -45,6 +45,51 @@ def _memory_taps(pulse: np.ndarray, floor: float = 1e-4, lo: int = 64, hi: int =
     return int(np.clip(int(1.25 * (above[-1] + 1)), lo, hi))
 
 
+#: the pulse response is "cut" by the probe when it is still above the floor in this last share of the probe
+_CUT_SHARE = 1.0 / 16
+#: the longest memory [samples] a cut pulse response is extrapolated to (beyond: "does not decay")
+_MEMORY_CEILING = 1 << 24
+
+
+def _pulse_decay(pulse: np.ndarray, floor: float = 1e-4):
+    """Whether the probe cut the pulse response, and the samples it takes to decay to ``floor`` of its peak.
+
+    Returns ``(cut, memory)``: ``cut`` is True when the response is still above the floor in the probe's last
+    :data:`_CUT_SHARE`; ``memory`` is then the extrapolation of a straight line fitted to the log of its
+    decaying envelope (the largest magnitude still to come, from the peak or the probe's second half on,
+    whichever is later) × 1.25 (as :func:`_memory_taps`), or None when that envelope does not decay (an
+    integrator, an undamped mode, a drift). Not cut: ``(False, None)`` (:func:`_memory_taps` measures it)."""
+    env = np.max(np.abs(pulse.reshape(pulse.shape[0], -1)), axis=1)
+    n, peak = env.size, env.max()
+    if peak == 0 or env[n - max(1, int(n * _CUT_SHARE)):].max() <= floor * peak:
+        return False, None
+    remaining = np.maximum.accumulate(env[::-1])[::-1]
+    k0, k1 = max(int(np.argmax(env)), n // 2), n - max(1, int(n * _CUT_SHARE))
+    if k1 - k0 < 8 or np.any(remaining[k0:k1] <= 0):
+        return True, None
+    ks = np.arange(k0, k1)
+    slope, icpt = np.polyfit(ks, np.log(remaining[k0:k1]), 1)
+    if not slope < 0:
+        return True, None
+    reach = (np.log(floor * peak) - icpt) / slope
+    return True, (int(min(1.25 * max(reach, n), _MEMORY_CEILING)) if np.isfinite(reach) else None)
+
+
+def _memory(pulse, progress: bool, h: float):
+    """``(FIR length, measured memory in samples or None, cut)`` from the probe's pulse response, the cut said."""
+    cut, memory = _pulse_decay(pulse.taps)
+    if not cut:
+        q = _memory_taps(pulse.taps)
+        return q, q, False
+    if progress:
+        probe_s = pulse.n_taps * h
+        print(f"identify: the pulse response has not decayed at the end of the {probe_s:.3g} s probe (the probe cuts "
+              "it): " + (f"its envelope extrapolates to 1e-4 of the peak after about {memory * h / 1.25:.3g} s"
+                         if memory is not None else "its envelope does not decay over the probe"),
+              file=sys.stderr, flush=True)
+    return (memory if memory is not None else _MEMORY_CEILING), memory, True
+
+
 #: rig time [s] per input a target-derived identification may take by default
 BUDGET_PER_INPUT_S = 60.0
 
@@ -132,7 +177,8 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     band = target_band_hz(target, rig.step_size)
     pulse = pulse or _probe_pulse(rig, target.shape[0], limits)
     h = rig.step_size
-    q = n_taps or _memory_taps(pulse.taps)
+    q, memory, cut = (n_taps, None, False) if n_taps else _memory(pulse, progress, h)
+    q_memory = q                     # the FIR the measured memory asks for (q: what the record supports of it)
     m_n = len(rig.inputs)
 
     def _cap(seconds):               # least squares: unknowns per output (M·q) at most a quarter of the samples
@@ -150,7 +196,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     probe_s = max(probe_s, spent)                                   # the overdrive check's pilot, if any
     if not given:
         duration_s = _plan(probe_s)
-    q = _capped(q, _cap(duration_s), duration_s, h)
+    q = _capped(q, _cap(duration_s), duration_s, h, rational=_long(n_taps, q_memory, _cap(duration_s), cut, target))
     rms, want, rms_text = _excitation_rms(rig, target, pulse, band, duration_s, seed)
     check_excitation_level(rig, rms, want)
     rest = pulse.operating_point if pulse.info.get("at_rest") else None
@@ -168,7 +214,11 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
         at_rest = np.broadcast_to(rest, response.shape) if rest is not None else rig.play(np.zeros_like(pilot))
         spent = probe_s + pilot.shape[0] * h * (1 if rest is not None else 2)
         got = float(np.sqrt(np.mean((response[:on] - at_rest[:on]) ** 2)))
-        pilot_ratio = got / want if want > 0 else None
+        # against the linearization's response to the pilot when the memory outlasts the record: a lightly
+        # damped mode has not built up to its steady-state level in a short pilot, linear or not
+        ref = (float(np.sqrt(np.mean(pulse.predict(pilot, deviation=True)[:on] ** 2)))
+               if _long(n_taps, q_memory, q, cut, target) else want)
+        pilot_ratio = got / ref if ref > 0 else None
         if pilot_ratio is not None and np.isfinite(pilot_ratio) and pilot_ratio > 0 and \
                 not 1.0 / LEVEL_TOLERANCE <= pilot_ratio <= LEVEL_TOLERANCE:
             scaled = rms / pilot_ratio
@@ -205,15 +255,16 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     if progress and shaped is None:
         print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps, excitation rms "
               f"{rms_text} for a response rms of {want:.4g}", file=sys.stderr, flush=True)
-    last = None
+    last, long_memory = None, _long(n_taps, q_memory, q, cut, target)
     for attempt in range(max_retries):
         level = 0.5 ** attempt                                     # lowered by halves when the rig fails
+        recorder = _Recorder(play_rig if shaped is None else rig)
         try:
             if shaped is None:
-                model = identify(play_rig, method, band_hz=band, rms=rms * level, duration_s=duration_s, seed=seed,
+                model = identify(recorder, method, band_hz=band, rms=rms * level, duration_s=duration_s, seed=seed,
                                  n_taps=q, progress=progress, validate_s=duration_s / 4, rest=rest)
             else:
-                model = identify(rig, method, excitation=shaped[0] * level, fresh_excitation=shaped[1] * level,
+                model = identify(recorder, method, excitation=shaped[0] * level, fresh_excitation=shaped[1] * level,
                                  n_taps=q, progress=progress, rest=rest)
         except ExcitationError as exc:
             last = exc
@@ -224,13 +275,16 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
                               "duration_s": duration_s, "budget_s": budget_s,
                               "target_response_rms": want, "retries": attempt, "pilot_ratio": pilot_ratio,
                               "pilot_coherence": coh,
-                              "excitation": "band-limited white" if shaped is None else "drive-shaped"}
+                              "excitation": "band-limited white" if shaped is None else "drive-shaped",
+                              "memory": _memory_info(q_memory, memory, cut, q, h)}
         if shaped is not None:
             model.pilot_data = (pilot, response)
         elif gate_pilot is not None and m_n == 1 and len(rig.outputs) == 1:
             model.pilot_data = gate_pilot
         if progress:
             _say_quality(model)
+        if long_memory:
+            model = _rational_instead(model, recorder.last_fresh(), pulse, target.shape[0], memory, progress)
         return model
     raise last
 
@@ -249,14 +303,16 @@ _NPERSEG = 2048
 
 
 def _welch_segment(n: int) -> int:
-    return int(min(_NPERSEG, max(64, n // 4)))
+    """Welch segment for a record of ``n`` samples: a quarter of it (64 to :data:`_NPERSEG`), never longer than
+    the record (a short target at a coarse step has records of a few dozen samples)."""
+    return int(max(1, min(_NPERSEG, max(64, n // 4), n)))
 
 
 def _weighted_coherence(u, y, target_dev, h: float) -> float:
     """Coherence of (u, y), averaged over frequency with the target's power spectrum as the weight."""
     from scipy import signal
 
-    nper = _welch_segment(u.size)
+    nper = min(_welch_segment(u.size), np.size(target_dev))          # one grid for both: the weights match
     _, c = signal.coherence(u, y, fs=1.0 / h, nperseg=nper)
     _, pt = signal.welch(target_dev, fs=1.0 / h, nperseg=nper)
     return float(np.sum(pt * np.nan_to_num(c)) / max(np.sum(pt), 1e-300))
@@ -299,13 +355,115 @@ def _shaped(shape, rms: float, band, duration_s: float, h: float, q: int, seed: 
     return fade_and_scale(x, rms, h, fade_s=0.5, tail_s=q * h)
 
 
-def _capped(q: int, cap: int, duration_s: float, h: float) -> int:
+def _capped(q: int, cap: int, duration_s: float, h: float, rational: bool = False) -> int:
     if q > cap:
         print(f"identify: the pulse response lasts {q * h:.3g} s but {duration_s:g} s of excitation support an FIR "
-              f"of {cap * h:.3g} s at most: using {cap} taps (the model misses the tail; a longer duration_s helps)",
+              f"of {cap * h:.3g} s at most: using {cap} taps (the model misses the tail; " +
+              ("a rational model, which does not need the whole pulse response, is fitted on the same records "
+               "and used if it predicts the fresh record better)" if rational else "a longer duration_s helps)"),
               file=sys.stderr, flush=True)
         return cap
     return q
+
+
+def _long(n_taps, q_memory: int, q: int, cut: bool, target) -> bool:
+    """Whether the plant's memory outlasts what the record supports as FIR taps (``q_memory > q``) and the tests
+    would need that tail: the probe cut the pulse response, or the memory is as long as the target. Then a
+    rational model is fitted too (:func:`_rational_instead`); never when ``n_taps`` is given."""
+    return not n_taps and q_memory > q and (cut or q_memory >= np.shape(target)[0])
+
+
+def _memory_info(q_memory: int, memory, cut: bool, q: int, h: float) -> dict:
+    """``info["auto"]["memory"]``: the measured memory [s] (None: not measured, it does not decay over the probe),
+    whether the probe cut the pulse response and whether the FIR covers the memory."""
+    return {"memory_s": None if memory is None else float(memory * h), "pulse_cut": bool(cut),
+            "fir_s": float(q * h), "fir_covers_memory": bool(q >= q_memory)}
+
+
+class _Recorder:
+    """A rig proxy that keeps every (drive, response) it plays (the fresh validation record is the last one with
+    a drive)."""
+
+    def __init__(self, rig):
+        self.rig, self.records = rig, []
+
+    def __getattr__(self, name):
+        return getattr(self.rig, name)
+
+    def play(self, drive, *args, **kwargs):
+        y = self.rig.play(drive, *args, **kwargs)
+        self.records.append((np.asarray(drive, dtype=np.float64), np.asarray(y, dtype=np.float64)))
+        return y
+
+    def last_fresh(self):
+        """The last record with a non-zero drive as (drive, response)."""
+        for u, y in reversed(self.records):
+            if np.any(u):
+                return u, y
+        return None
+
+
+def _rational_instead(model, fresh, pulse, target_len: int, memory, progress: bool):
+    """``model``, or the rational model (:mod:`.parametric`) fitted on its identification record when that predicts
+    the ``fresh`` record (drive, absolute response) better; said either way.
+
+    The rational model is kept as FIR taps as long as the longest record it must predict (the target's, the
+    identification record's, the fresh one's), no longer than the measured ``memory`` [samples] when known."""
+    from .identify import _unexplained_mean
+    from .model import LinearModel
+    from ..metrics import nee_db
+    from .parametric import fit_rational, rational_taps, slowest_time_constant_s
+
+    if fresh is None or model.data is None:
+        return model
+    h, rest = model.step_size, model.operating_point
+    u0, y0 = model.data
+    u0 = np.asarray(u0, dtype=np.float64).reshape(u0.shape[0], -1)
+    y0 = np.asarray(y0, dtype=np.float64).reshape(y0.shape[0], -1) - rest
+    fu = np.asarray(fresh[0], dtype=np.float64).reshape(np.shape(fresh[0])[0], -1)
+    fy = np.asarray(fresh[1], dtype=np.float64).reshape(fu.shape[0], -1) - rest
+    env = np.abs(pulse.taps)
+    delays = []
+    for p in range(env.shape[1]):
+        col = env[:, p, :].max(axis=1)
+        above = np.nonzero(col > 1e-6 * col.max())[0] if col.max() > 0 else np.array([0])
+        delays.append(max(0, int(above[0]) - 1))
+    fit = fit_rational([(u0, y0)], (fu, fy), delays=delays)
+    if fit is None:
+        return model
+    n_taps = max(target_len, u0.shape[0], fu.shape[0], model.n_taps)
+    if memory is not None:
+        n_taps = max(model.n_taps, min(n_taps, int(memory)))
+    taps = rational_taps(fit["a"], fit["b"], n_taps)
+    candidate = LinearModel(taps=taps, step_size=h, inputs=model.inputs, outputs=model.outputs, method=model.method,
+                            operating_point=rest, info=dict(model.info))
+    e2 = fy - candidate.predict(fu, deviation=True)
+    fresh_db = float(nee_db(e2, fy))
+    tau = slowest_time_constant_s(fit["poles"], h)
+    old = model.quality.get("fresh")
+    orders = ", ".join(f"{n} {o}" for n, o in zip(model.outputs, fit["orders"]))
+    if old is not None and not fresh_db < old:
+        if progress:
+            print(f"identify: a rational model (order {orders}) predicts the fresh record to {fresh_db:.1f} dB NEE, "
+                  f"no better than the FIR: keeping the FIR", file=sys.stderr, flush=True)
+        model.info["auto"]["rational"] = {"fresh_db": fresh_db, "orders": fit["orders"], "used": False}
+        return model
+    predicted = candidate.predict(u0, deviation=True)
+    candidate.quality["identification"] = float(nee_db(y0 - predicted, y0))
+    candidate.quality["fresh"] = fresh_db
+    candidate.info["fresh_per_output_db"] = [float(nee_db(e2[:, j], fy[:, j])) for j in range(fy.shape[1])]
+    candidate.info["unexplained_mean"], candidate.info["unexplained_mean_db"] = _unexplained_mean(y0, predicted,
+                                                                                                  model.n_taps)
+    candidate.info["n_taps"] = int(n_taps)
+    candidate.info["auto"] = dict(model.info["auto"], n_taps=int(n_taps), rational={
+        "fresh_db": fresh_db, "fir_fresh_db": old, "orders": fit["orders"], "used": True,
+        "slowest_time_constant_s": tau})
+    candidate.data, candidate.pilot_data = model.data, model.pilot_data
+    if progress:
+        print(f"identify: a rational model (order {orders}; its slowest decay time constant {tau:.3g} s) predicts "
+              f"the fresh record to {fresh_db:.1f} dB NEE against the FIR's {old:.1f} dB: using it, as an FIR of "
+              f"{n_taps} taps ({n_taps * h:.3g} s: the longest record it predicts)", file=sys.stderr, flush=True)
+    return candidate
 
 
 class _Guarded:
@@ -482,7 +640,8 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
     h, m_n = rig.step_size, len(rig.inputs)
     band = target_band_hz(target, h)
     pulse = pulse or _probe_pulse(rig, target.shape[0], limits)
-    q = n_taps or _memory_taps(pulse.taps)
+    q, memory, cut = (n_taps, None, False) if n_taps else _memory(pulse, progress, h)
+    q_memory = q
     probe_s = (1 + 2 * m_n) * pulse.n_taps * h if spent_s is None else spent_s
     rms, want, _ = _excitation_rms(rig, target, pulse, band, 20.0, seed)
     check_excitation_level(rig, rms, want)
@@ -505,7 +664,8 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
         for _ in range(3):           # the tail is rig time too: shorter taps leave more excitation
             duration_s = max(10.0, (budget_s - probe_s - tails * q_fit * h) / share)
             q_fit = min(q, _cap(duration_s, h, m_n))
-    q = _capped(q, _cap(duration_s, h, m_n), duration_s, h)
+    q = _capped(q, _cap(duration_s, h, m_n), duration_s, h,
+                rational=_long(n_taps, q_memory, _cap(duration_s, h, m_n), cut, target))
     if not fixed:                    # the taps settled: the excitation takes what they leave
         duration_s = max(10.0, (budget_s - probe_s - tails * q * h) / share - 2 * h)   # less the records' rounding
     if first is not None:            # a second pilot, shaped like the first's estimate of the drive, at that level
@@ -560,9 +720,13 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
                               "duration_s": duration_s, "budget_s": budget_s,
                               "target_response_rms": want, "retries": attempt, "pilot_level": PILOT_LEVEL,
                               "excitation": "test-level", "level_ratio": ratio, "level_scale": scale,
-                              "limits": None if limits is None else limits.describe()}
+                              "limits": None if limits is None else limits.describe(),
+                              "memory": _memory_info(q_memory, memory, cut, q, h)}
         if progress:           # the low-level pilot is not kept for the Lur'e fits: another regime than the test's
             _say_quality(model)
+        if _long(n_taps, q_memory, q, cut, target):
+            return _rational_instead(model, (fresh, fresh_y), pulse, target.shape[0], memory,
+                                     progress)
         if scale == 1.0 and rest is not None:   # rated: the validation record, at the same level, joins the fit
             model = _refit_with(model, rig, fresh, fresh_y, method, q, rest, progress)
         return model
