@@ -706,8 +706,8 @@ def _model_for(spec, rig, target, progress):
     model = identify_model(spec.identification, rig, target, progress=progress, limits=spec.plant.drive_limits())
     fresh = model.quality.get("fresh")
     if progress and fresh is not None and fresh > -10.0:
-        print(f"identify: the linear model predicts fresh data to only {fresh:.1f} dB NEE (the plant is far from "
-              f"linear at this level, or the excitation does not reach it): the {spec.law.name} law will lean on "
+        print(f"identify: the linear model predicts fresh data to only {fresh:.1f} dB NEE ({_why_poor(model)}): "
+              f"the {spec.law.name} law will lean on "
               "the tests it plays" + (" (its secant update refines the model after every test)"
                                       if spec.law.name == "adaptive-frf" else
                                       " (it tries a Lur'e model of the nonlinearity first, and its secant stage "
@@ -717,6 +717,20 @@ def _model_for(spec, rig, target, progress):
     if progress:
         _say_rectifying(spec, model)
     return model
+
+
+def _why_poor(model) -> str:
+    """Why a linear model predicts fresh data poorly, as far as the identification checked: a plant is called
+    far from linear only when the FIR covers the measured memory or a rational model did no better."""
+    auto = model.info.get("auto") or {}
+    memory, rational = auto.get("memory") or {}, auto.get("rational")
+    if memory and not memory.get("fir_covers_memory", True) and rational is None:
+        return (f"its FIR of {memory['fir_s']:.3g} s is shorter than the plant's memory"
+                + (f" of about {memory['memory_s']:.3g} s" if memory.get("memory_s") else "")
+                + ": the plant may still be linear; a longer identification (budget_s, duration_s) helps")
+    checked = (" and a rational model did no better" if rational is not None else
+               " and its FIR covers the plant's measured memory" if memory else "")
+    return (f"the plant is far from linear at this level, or the excitation does not reach it{checked}")
 
 
 #: |mean(y − ŷ)| re the response's RMS [dB] above which the identification's message names an output

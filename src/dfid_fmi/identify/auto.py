@@ -175,7 +175,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     if limits is not None:
         rig = _Guarded(rig, limits)
     band = target_band_hz(target, rig.step_size)
-    pulse = pulse or _probe_pulse(rig, target.shape[0], limits)
+    pulse = pulse or _probe_pulse(rig, target.shape[0], limits, budget_s)
     h = rig.step_size
     q, memory, cut = (n_taps, None, False) if n_taps else _memory(pulse, progress, h)
     q_memory = q                     # the FIR the measured memory asks for (q: what the record supports of it)
@@ -558,13 +558,23 @@ def check_excitation_level(rig, rms, response_rms: float) -> None:
                 "--step-size (try a smaller one) and that its parameters are sane")
 
 
-def _probe_pulse(rig, target_len: int, limits=None):
+#: the probe's pulses (at rest, + and − per input) take at most this share of the identification's rig time
+PROBE_SHARE = 0.25
+
+
+def _probe_pulse(rig, target_len: int, limits=None, budget_s: float | None = None):
     """A first small-signal look at the plant: the numeric pulse response at growing heights until it answers.
+
+    Its length is a quarter of the target's (4096 to 65536 samples), no more than :data:`PROBE_SHARE` of
+    ``budget_s`` (at least 64 samples): at a coarse step 4096 samples would be many times the whole budget.
 
     A plant that diverges (:class:`~dfid_fmi.errors.DivergenceError`) even for a pulse a million
     times smaller is unstable by itself at this step: that is reported as it is, not retried.
     """
     probe_len = min(max(4096, target_len // 4), 65536)
+    if budget_s is not None:
+        per = PROBE_SHARE * float(budget_s) / ((1 + 2 * len(rig.inputs)) * rig.step_size)
+        probe_len = int(min(probe_len, max(64, per)))
     amp, pulse, diverged = 1.0, None, []
     cap = _pulse_cap(rig, limits)
     for _ in range(12):
@@ -639,7 +649,7 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
     """
     h, m_n = rig.step_size, len(rig.inputs)
     band = target_band_hz(target, h)
-    pulse = pulse or _probe_pulse(rig, target.shape[0], limits)
+    pulse = pulse or _probe_pulse(rig, target.shape[0], limits, budget_s)
     q, memory, cut = (n_taps, None, False) if n_taps else _memory(pulse, progress, h)
     q_memory = q
     probe_s = (1 + 2 * m_n) * pulse.n_taps * h if spent_s is None else spent_s
@@ -765,7 +775,7 @@ def _choose_excitation(rig, target, limits, seed: int, progress: bool, budget_s:
     pilot. The probe and the pilot go on to the identification, so neither is played twice."""
     h, m_n = rig.step_size, len(rig.inputs)
     band = target_band_hz(target, h)
-    pulse = _probe_pulse(rig, target.shape[0], limits)
+    pulse = _probe_pulse(rig, target.shape[0], limits, budget_s)
     probe_s = (1 + 2 * m_n) * pulse.n_taps * h
     rms, _, _ = _excitation_rms(rig, target, pulse, band, 20.0, seed)
     rest = pulse.operating_point if pulse.info.get("at_rest") else None
@@ -836,7 +846,8 @@ def _mimo_drive_shape(u, y, target_dev, h: float, band, rel_reg: float = 1e-3, f
 
     fs = 1.0 / h
     m_n, p_n = u.shape[1], y.shape[1]
-    nper = _welch_segment(u.shape[0])
+    # at least M + 1 segments (50 % overlap): one segment's spectral matrix has rank one
+    nper = int(min(_welch_segment(u.shape[0]), max(2, 2 * u.shape[0] // (m_n + 2))))
     kw = dict(fs=fs, nperseg=nper)
     fc, _ = signal.welch(u[:, 0], **kw)
     s_uu = np.empty((fc.size, m_n, m_n), dtype=complex)
@@ -849,7 +860,10 @@ def _mimo_drive_shape(u, y, target_dev, h: float, band, rel_reg: float = 1e-3, f
     inside = (fc > 0) & (fc >= band[0]) & (fc <= band[1])
     hh = np.zeros((fc.size, p_n, m_n), dtype=complex)
     good = inside & (np.real(np.trace(s_uu, axis1=1, axis2=2)) > 1e-12 * np.real(np.trace(s_uu, axis1=1, axis2=2)).max())
-    hh[good] = np.swapaxes(np.linalg.solve(s_uu[good], s_uy[good]), 1, 2)     # H = S_yu S_uu^-1, (P, M)
+    try:
+        hh[good] = np.swapaxes(np.linalg.solve(s_uu[good], s_uy[good]), 1, 2)     # H = S_yu S_uu^-1, (P, M)
+    except np.linalg.LinAlgError:    # too few segments somewhere (a short pilot): the least-squares H1 there
+        hh[good] = np.swapaxes(np.linalg.pinv(s_uu[good]) @ s_uy[good], 1, 2)
     # the target's spectral matrix on a finer grid, then averaged onto the pilot's
     nt = int(min(8192, target_dev.shape[0]))
     f, _ = signal.welch(target_dev[:, 0], fs=fs, nperseg=nt)
