@@ -76,7 +76,8 @@ def test_mimo_identification_keeps_four_samples_per_unknown_within_the_budget(ca
     target = 0.002 * np.sin(2 * np.pi * np.outer(t, [1.0, 1.3, 1.7, 2.1])) * np.sin(np.pi * t / t[-1])[:, None] ** 2
     model = model_for_target(rig, target, progress=False, excitation=excitation, budget_s=60.0)
     samples = int(round(model.info["auto"]["duration_s"] / 1e-3))
-    assert 4 * model.n_taps * 4 <= samples + 4 * 4            # M·Q <= samples / 4
+    q = model.info["auto"]["n_taps"]                          # the least-squares FIR's (a rational model: its own)
+    assert 4 * q * 4 <= samples + 4 * 4                       # M·Q <= samples / 4
     assert rig.samples * 1e-3 <= 60.0 + 1e-9
     assert "support an FIR" in capsys.readouterr().err          # the cap is said
     rig.samples = 0

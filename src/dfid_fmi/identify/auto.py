@@ -455,8 +455,8 @@ def _rational_instead(model, fresh, pulse, target_len: int, memory, progress: bo
     candidate.info["unexplained_mean"], candidate.info["unexplained_mean_db"] = _unexplained_mean(y0, predicted,
                                                                                                   model.n_taps)
     candidate.info["n_taps"] = int(n_taps)
-    candidate.info["auto"] = dict(model.info["auto"], n_taps=int(n_taps), rational={
-        "fresh_db": fresh_db, "fir_fresh_db": old, "orders": fit["orders"], "used": True,
+    candidate.info["auto"] = dict(model.info["auto"], rational={     # n_taps stays the least-squares FIR's
+        "fresh_db": fresh_db, "fir_fresh_db": old, "orders": fit["orders"], "used": True, "n_taps": int(n_taps),
         "slowest_time_constant_s": tau})
     candidate.data, candidate.pilot_data = model.data, model.pilot_data
     if progress:
