@@ -5,11 +5,16 @@ or threads, is inherited) that runs at most ``tasks_per_worker`` tasks one after
 then replaced, so a leaking FMU cannot accumulate. A task that kills its process (a segfaulting
 FMU, the OOM killer) fails only itself, with :class:`WorkerCrashed`; a new worker takes its place
 and the other tasks go on.
+
+A worker ends quietly as soon as its parent is gone (killed with SIGKILL, say): a watcher thread
+waits on the parent's sentinel and exits the process, so no orphan goes on computing a task nobody
+will collect, nor prints a ``BrokenPipeError`` traceback when it tries to send the result back.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import threading
 import traceback
 from concurrent.futures import Executor, Future
@@ -20,7 +25,21 @@ from .errors import RemoteError, WorkerCrashed
 __all__ = ["IsolatedProcessExecutor", "WorkerCrashed", "RemoteError"]
 
 
+def _exit_with_parent() -> None:
+    """In a worker: exit at once, without a word, when the parent process is gone."""
+    parent = mp.parent_process()
+    if parent is None:
+        return
+
+    def watch():
+        wait([parent.sentinel])
+        os._exit(0)
+
+    threading.Thread(target=watch, name="dfid-parent-watch", daemon=True).start()
+
+
 def _worker_main(conn):
+    _exit_with_parent()
     while True:
         try:
             msg = conn.recv()
@@ -35,8 +54,13 @@ def _worker_main(conn):
             reply = ("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
         try:
             conn.send(reply)
+        except (BrokenPipeError, ConnectionResetError, EOFError):
+            os._exit(0)                        # the parent is gone: nobody to tell
         except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
-            conn.send(("error", f"cannot send the result back: {exc}"))
+            try:
+                conn.send(("error", f"cannot send the result back: {exc}"))
+            except OSError:
+                os._exit(0)
 
 
 class _Worker:

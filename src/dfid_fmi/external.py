@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DfidConfigError, ResponseNeeded, RunFolderError
+from .errors import DfidAborted, DfidConfigError, ResponseNeeded, RunFolderError, StepError
 from .files import atomic_save_npy, atomic_write
 from .runfolder import RunFolder, digest
 
@@ -127,11 +127,27 @@ def _load(folder: RunFolder):
     return spec, d, t, model, u0
 
 
+def _wait_for(folder: RunFolder, spec, t, model, test: int, drive, status: str) -> str:
+    """Write the drive of ``test`` for the rig and mark it as waiting for its response; the drive file's name."""
+    from .io import write_timeseries
+
+    name = _drive_name(test, spec["drive_format"])
+    write_timeseries(folder.path / name, t, drive, model.inputs,
+                     datatype="int16" if spec["drive_format"] == "drv-int16" else "float")
+    folder.tests.mkdir(exist_ok=True)
+    atomic_save_npy(folder.tests / f"pending_drive_{test:04d}.npy", drive)
+    pending = json.dumps({"test": test, "drive": name})
+    atomic_write(folder.path / _PENDING, lambda tmp: tmp.write_text(pending))
+    folder.finish(status)
+    return name
+
+
 def _advance(folder: RunFolder, rig, *, progress: bool = True, new_record: bool = False) -> dict:
     """Replay the recorded tests through the loop; write the next drive (rig None) or play on ``rig``."""
     from .iterate import run_dfid
     from .iterate.limits import ResponseLimits
     from .iterate.stopping import StopRule
+    from .rig.command import RigCommandError
     from .rig.replay import ReplayRig
     from .spec import LawSpec, write_json
 
@@ -155,21 +171,24 @@ def _advance(folder: RunFolder, rig, *, progress: bool = True, new_record: bool 
         result = run_dfid(replay, target, law, model=model, drive0=u0, stop=StopRule(**spec["stop"]), abort=limits,
                           log_path=folder.path / "log.csv", on_test=on_test, progress=False)
     except ResponseNeeded as need:
-        from .io import write_timeseries
-
-        name = _drive_name(need.test, spec["drive_format"])
-        write_timeseries(folder.path / name, t, need.drive, model.inputs,
-                         datatype="int16" if spec["drive_format"] == "drv-int16" else "float")
-        folder.tests.mkdir(exist_ok=True)
-        atomic_save_npy(folder.tests / f"pending_drive_{need.test:04d}.npy", need.drive)
-        pending = json.dumps({"test": need.test, "drive": name})
-        atomic_write(folder.path / _PENDING, lambda tmp: tmp.write_text(pending))
-        folder.finish(f"waiting for the response to test {need.test}")
+        _wait_for(folder, spec, t, model, need.test, need.drive, f"waiting for the response to test {need.test}")
         status = iterate_status(folder.path)
         if progress:
-            print(f"play {folder.path / name} on the rig, then: dfid iterate next {folder.path} --response "
-                  "RESPONSE.csv (or .rsp)", file=sys.stderr)
+            print(f"play {folder.path / _drive_name(need.test, spec['drive_format'])} on the rig, then: dfid iterate "
+                  f"next {folder.path} --response RESPONSE.csv (or .rsp)", file=sys.stderr)
         return status
+    except (StepError, DfidAborted) as exc:
+        failure = exc if isinstance(exc, RigCommandError) else exc.__cause__
+        if not isinstance(failure, RigCommandError):
+            raise
+        # the tests before it are committed; the failed test's drive waits, as for a rig outside dfid
+        name = _wait_for(folder, spec, t, model, failure.test, failure.drive,
+                         f"waiting for the response to test {failure.test} (the rig command failed: {failure.status})")
+        message = " ".join(str(failure).split())
+        raise RigCommandError(f"{message}; the {failure.test} test(s) before it are kept: fix the command and rerun "
+                              f"dfid iterate run {folder.path}, or play {folder.path / name} and dfid iterate next "
+                              f"{folder.path} --response FILE",
+                              test=failure.test, drive=failure.drive, status=failure.status) from None
     status = "converged" if result.converged else "not converged"
     if result.stop_event:
         status += f"; {result.stop_event}"
@@ -215,13 +234,25 @@ def iterate_next(out_dir, response, *, progress: bool = True) -> dict:
 
 
 def iterate_with_command(out_dir, command: str, *, timeout_s: float | None = None, progress: bool = True) -> dict:
-    """Go on with the iteration in ``out_dir``, playing every test through an external program."""
-    from .rig.command import CommandRig
+    """Go on with the iteration in ``out_dir``, playing every test through an external program.
+
+    Each play may take ``timeout_s`` (default: :func:`~dfid_fmi.rig.command.default_timeout` of the
+    target's duration, said on stderr). A failing command (see :class:`~dfid_fmi.rig.command.CommandRig`)
+    ends the step with :class:`~dfid_fmi.rig.command.RigCommandError`: the tests before it stay recorded
+    and its drive waits for a response, so ``dfid iterate run`` again, or ``dfid iterate next``, goes on.
+    """
+    from .rig.command import TIMEOUT_FACTOR, TIMEOUT_MARGIN_S, CommandRig
 
     folder = RunFolder(out_dir)
     _, _, t, model, _ = _load(folder)
     rig = CommandRig(command, model.inputs, model.outputs, model.step_size, folder.path / "rig",
-                     start_time=float(t[0]), timeout_s=timeout_s)
+                     start_time=float(t[0]), timeout_s=timeout_s, first_test=folder.reopen())
+    if progress:
+        duration = len(t) * model.step_size
+        how = ("--timeout" if timeout_s is not None else
+               f"default: {TIMEOUT_FACTOR:g} x the {duration:g} s drive + {TIMEOUT_MARGIN_S:g} s; --timeout SECONDS "
+               "changes it")
+        print(f"rig command timeout: {rig.timeout_for(len(t)):g} s per test ({how})", file=sys.stderr)
     return _advance(folder, rig, progress=progress)
 
 
