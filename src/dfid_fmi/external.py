@@ -87,6 +87,9 @@ def iterate_init(target, model, out_dir, *, law="adaptive-frf", law_options=None
         raise DfidConfigError(f"the target {target} has a time step of {t[1] - t[0]:g} s but the model's is "
                               f"{m.step_size:g} s", field="target")
     check_target(d, names, m.step_size, where=str(target))
+    from .memory import check_run_memory
+
+    check_run_memory(d.shape[0], len(m.inputs), len(m.outputs), where=str(target), progress=progress)
     u0 = None
     if drive0 is not None:
         _, u0, _ = read_timeseries(drive0, channels=m.inputs, step_size=m.step_size)

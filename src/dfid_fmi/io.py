@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import sys
+import time as _time
 from pathlib import Path
 from typing import Sequence
 
@@ -14,12 +16,45 @@ from .rpc import RPC_SUFFIXES, read_rpc, write_rpc
 #: drive file formats a run writes: CSV always, plus RPC III ``drive.drv`` as 32-bit float or 16-bit integer
 DRIVE_FORMATS = ("csv", "drv", "drv-int16")
 
+#: a CSV is read this many rows at a time (each chunk converted to numbers before the next is read)
+CSV_CHUNK_ROWS = 100_000
+#: seconds between two progress lines while a CSV is read (a file read in less prints none)
+PROGRESS_INTERVAL_S = 1.0
+#: a CSV at least this large [bytes] is announced when its reading starts
+ANNOUNCE_BYTES = 20_000_000
+
 __all__ = ["DRIVE_FORMATS", "TimeSeriesError", "read_timeseries_csv", "write_timeseries_csv", "read_timeseries", "write_timeseries",
-           "read_response"]
+           "read_response", "read_channel_names"]
+
+
+def _read_csv_chunked(path: Path, progress: bool, interval_s: float | None):
+    """The CSV as one DataFrame, read :data:`CSV_CHUNK_ROWS` rows at a time; with ``progress``, a line on
+    stderr when a large file's reading starts and every ``interval_s`` while it goes on (rows, MB read)."""
+    import pandas as pd
+
+    interval_s = PROGRESS_INTERVAL_S if interval_s is None else interval_s
+    size = path.stat().st_size
+    if progress and size >= ANNOUNCE_BYTES:
+        print(f"reading {path} ({size / 1e6:.0f} MB) ...", file=sys.stderr, flush=True)
+    t0 = last = _time.monotonic()
+    chunks, rows = [], 0
+    with open(path, "rb") as f:
+        for chunk in pd.read_csv(f, chunksize=CSV_CHUNK_ROWS):
+            chunks.append(chunk)
+            rows += len(chunk)
+            now = _time.monotonic()
+            if progress and now - last >= interval_s:
+                last = now
+                print(f"reading {path}: {rows:,} rows, {f.tell() / 1e6:.0f} of {size / 1e6:.0f} MB "
+                      f"({now - t0:.1f} s)", file=sys.stderr, flush=True)
+    if len(chunks) == 1:
+        return chunks[0]
+    return pd.concat(chunks, ignore_index=True)
 
 
 def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None = None,
-                        step_size: float | None = None, rtol: float = 1e-6):
+                        step_size: float | None = None, rtol: float = 1e-6, *, progress: bool = True,
+                        progress_interval_s: float | None = None):
     """Read a CSV time history: a ``time`` column [s] first, one column per channel.
 
     Parameters
@@ -31,6 +66,10 @@ def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None 
         Required time step [s]; a file with another step is an error naming both.
     rtol : float
         Tolerance on the uniformity of the time step (relative to the step).
+    progress : bool
+        Say on stderr when a large file is being read: a line when a file of :data:`ANNOUNCE_BYTES` or
+        more starts, then one every ``progress_interval_s`` (default :data:`PROGRESS_INTERVAL_S`) with the
+        rows and megabytes read; a file read faster prints nothing.
 
     Returns
     -------
@@ -50,7 +89,7 @@ def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None 
     if not path.is_file():
         raise TimeSeriesError(f"time-history file not found: {path}")
     try:
-        df = pd.read_csv(path)
+        df = _read_csv_chunked(path, progress, progress_interval_s)
     except pd.errors.EmptyDataError:
         raise TimeSeriesError(f"{path} is empty") from None
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
@@ -116,6 +155,21 @@ def read_timeseries(path, channels=None, step_size=None):
         t, d, names, _ = read_rpc(path, channels=channels, step_size=step_size)
         return t, d, names
     return read_timeseries_csv(path, channels=channels, step_size=step_size)
+
+
+def read_channel_names(path) -> tuple:
+    """The channel names of a time-history file: a CSV's header alone (a large file is not read twice just
+    for its names); any problem with the file is reported as :func:`read_timeseries` reports it."""
+    import pandas as pd
+
+    if Path(path).suffix.lower() not in RPC_SUFFIXES and Path(path).is_file():
+        try:
+            cols = [str(c).strip() for c in pd.read_csv(path, nrows=2).columns]
+        except (ValueError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError):
+            cols = []
+        if len(cols) > 1 and cols[0].lower() == "time":
+            return tuple(cols[1:])
+    return read_timeseries(path)[2]
 
 
 def write_timeseries(path, time, data, names, units=None, datatype: str = "float"):

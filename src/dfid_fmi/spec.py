@@ -261,9 +261,9 @@ class TargetSpec:
         """The channel names a target file holds (None for a preset)."""
         if self.file is None:
             return None
-        from .io import read_timeseries
+        from .io import read_channel_names
 
-        return list(read_timeseries(self.file)[2])
+        return list(read_channel_names(self.file))
 
 
 def load_target(spec: TargetSpec, rig) -> np.ndarray:
@@ -615,6 +615,11 @@ def execute(spec: RunSpec, out_dir, *, rig=None, model=None, target=None, law=No
         if target is None:
             target = load_target(spec.target, rig)
         check_target(target, rig.outputs, rig.step_size, where=spec.target.file or f"preset {spec.target.preset}")
+        from .memory import check_run_memory
+
+        check_run_memory(target.shape[0], len(rig.inputs), len(rig.outputs), progress=progress,
+                         where=str(spec.target.file or f"preset {spec.target.preset}"),
+                         kept_tests=spec.stop.max_iter + 1 if keep_responses else 0)
         shifts = spec.target_shifts(rig.outputs, target.shape[0])
         if np.any(shifts):
             from .alignment import shift_target
