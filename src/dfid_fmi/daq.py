@@ -17,8 +17,9 @@ Channel names
 -------------
 A channel is named as the file names it. Where the same name occurs more than once in a file
 (the same signal logged in two MDF channel groups, ``Channel 1`` in every TDMS group) every
-occurrence is named ``"<group>/<name>"``; where that is still not unique (two groups with the
-same name, or no group names) the occurrences are numbered ``"<group>/<name>#1"``, ``#2``, ... in
+occurrence inside a group is named ``"<group>/<name>"`` (one outside any group keeps its plain
+name); where that is still not unique (two groups with the same name, or no group names) the
+occurrences are numbered ``"<group>/<name>#1"``, ``#2``, ... in
 file order. A ``channels`` entry may always be given as ``"<group>/<name>"``, also for a name
 that is unique.
 
@@ -140,12 +141,13 @@ def _require(module: str, package: str, path: Path, what: str):
 
 
 def _qualify(entries: list[_Entry]) -> None:
-    """Give every entry a unique name: plain, else ``group/name``, else ``group/name#n``."""
+    """Give every entry a unique name: plain, else ``group/name`` (plain outside any group), else
+    with ``#n`` appended."""
     from collections import Counter
 
     plain = Counter(e.name for e in entries)
     for e in entries:
-        e.qualified = e.name if plain[e.name] == 1 else f"{e.group}/{e.name}"
+        e.qualified = e.name if plain[e.name] == 1 or not e.group else f"{e.group}/{e.name}"
     second = Counter(e.qualified for e in entries)
     seen: Counter = Counter()
     for e in entries:
@@ -447,11 +449,17 @@ def _mat_tree_h5(node):
     return out
 
 
-def _mat_vector(v) -> np.ndarray | None:
-    """A numeric vector (K,), (K,1) or (1,K) with K > 1 as float64, else None."""
+def _is_mat_vector(v) -> bool:
+    """Whether v is a numeric vector (K,), (K,1) or (1,K) with K > 1 (from its shape and type
+    only, so that an HDF5 dataset is not read)."""
     shape = getattr(v, "shape", None)
     kind = getattr(getattr(v, "dtype", None), "kind", "")
-    if shape is None or kind not in "biuf" or kind == "" or sum(n > 1 for n in shape) != 1:
+    return shape is not None and kind != "" and kind in "biuf" and sum(n > 1 for n in shape) == 1
+
+
+def _mat_vector(v) -> np.ndarray | None:
+    """A numeric vector (K,), (K,1) or (1,K) with K > 1 as float64, else None."""
+    if not _is_mat_vector(v):
         return None
     return np.ascontiguousarray(np.asarray(v[()] if not isinstance(v, np.ndarray) else v).ravel(),
                                 dtype=np.float64)
@@ -479,7 +487,7 @@ def _mat_entries(path: Path, tree: dict, group: str, inherited) -> list[_Entry]:
     """
     keys = {k.lower(): k for k in tree}
     timing = inherited
-    tkey = next((keys[k] for k in _TIME_KEYS if k in keys and _mat_vector(tree[keys[k]]) is not None), None)
+    tkey = next((keys[k] for k in _TIME_KEYS if k in keys and _is_mat_vector(tree[keys[k]])), None)
     if tkey is not None:
         timing = _mat_vector(tree[tkey])
     elif "fs" in keys and _mat_scalar(tree[keys["fs"]]):
@@ -494,12 +502,12 @@ def _mat_entries(path: Path, tree: dict, group: str, inherited) -> list[_Entry]:
             continue
         if isinstance(v, dict):
             sub = {k.lower(): k for k in v}
-            vkey = next((sub[k] for k in _VALUE_KEYS if k in sub and _mat_vector(v[sub[k]]) is not None), None)
+            vkey = next((sub[k] for k in _VALUE_KEYS if k in sub and _is_mat_vector(v[sub[k]])), None)
             if vkey is None:
                 entries += _mat_entries(path, v, f"{group}/{key}" if group else key, timing)
                 continue
             ukey = next((sub[k] for k in _UNIT_KEYS if k in sub and isinstance(v[sub[k]], str)), None)
-            tk = next((sub[k] for k in _TIME_KEYS if k in sub and _mat_vector(v[sub[k]]) is not None), None)
+            tk = next((sub[k] for k in _TIME_KEYS if k in sub and _is_mat_vector(v[sub[k]])), None)
             if tk is not None:
                 ctime = _mat_vector(v[tk])
             elif "fs" in sub and _mat_scalar(v[sub["fs"]]):
@@ -510,7 +518,7 @@ def _mat_entries(path: Path, tree: dict, group: str, inherited) -> list[_Entry]:
                 ctime = timing
             entries.append(_Entry(key, group, v[ukey] if ukey else "",
                                   _mat_loader(path, key, group, v[vkey], ctime)))
-        elif _mat_vector(v) is not None:
+        elif _is_mat_vector(v):
             unit = units.get(key, "")
             entries.append(_Entry(key, group, unit if isinstance(unit, str) else "",
                                   _mat_loader(path, key, group, v, timing)))
