@@ -298,6 +298,17 @@ def test_mat_vector_without_time_base_is_named(tmp_path):
     assert "'acc' has no time base" in one_line(exc)
 
 
+def test_tdms_channel_without_timing_is_named(tmp_path):
+    from nptdms import ChannelObject, TdmsWriter
+
+    path = tmp_path / "norate.tdms"
+    with TdmsWriter(path) as w:
+        w.write_segment([ChannelObject("G", "x", A)])
+    with pytest.raises(TimeSeriesError) as exc:
+        read_recording(path, ["x"])
+    assert "channel 'x' of group 'G' has no wf_increment" in one_line(exc)
+
+
 def test_unknown_suffix_and_missing_file(tmp_path):
     (tmp_path / "rec.xyz").write_text("1")
     with pytest.raises(DfidConfigError) as exc:

@@ -156,6 +156,12 @@ def _qualify(entries: list[_Entry]) -> None:
             e.qualified = f"{e.qualified}#{seen[e.qualified]}"
 
 
+def _first_line(exc: BaseException) -> str:
+    """A library's exception as one line (its first), for the one-line errors of this module."""
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
 def _listing(names: Sequence[str], limit: int = 40) -> str:
     names = list(names)
     if len(names) <= limit:
@@ -272,7 +278,7 @@ def _read_mdf(path: Path, channels) -> list[Channel]:
     try:
         mdf = asammdf.MDF(str(path))
     except Exception as exc:  # noqa: BLE001 - asammdf raises several kinds for a bad file
-        raise TimeSeriesError(f"{path} is not a readable ASAM MDF file: {str(exc).splitlines()[0] if str(exc) else exc!r}") from None
+        raise TimeSeriesError(f"{path} is not a readable ASAM MDF file: {_first_line(exc)}") from None
     try:
         entries: list[_Entry] = []
         cache: dict = {}
@@ -315,7 +321,7 @@ def _read_tdms(path: Path, channels) -> list[Channel]:
     try:
         f = nptdms.TdmsFile.open(str(path))
     except Exception as exc:  # noqa: BLE001
-        raise TimeSeriesError(f"{path} is not a readable TDMS file: {exc}") from None
+        raise TimeSeriesError(f"{path} is not a readable TDMS file: {_first_line(exc)}") from None
     with f:
         entries = []
         for grp in f.groups():
@@ -335,8 +341,8 @@ def _read_tdms(path: Path, channels) -> list[Channel]:
                     if inc is not None and float(inc) > 0:
                         return values, (float(props.get("wf_start_offset", 0.0) or 0.0), float(inc))
                     if tchan is None:
-                        raise TimeSeriesError(f"{path}: channel {gname}/{ch.name!r} has no wf_increment property and its "
-                                              f"group has no 'Time' channel, so its sample rate is unknown")
+                        raise TimeSeriesError(f"{path}: channel {ch.name!r} of group {gname!r} has no wf_increment "
+                                              f"property and its group no 'Time' channel: its rate is unknown")
                     t = np.asarray(tchan[:])
                     if t.dtype.kind == "M":
                         t = (t - t[0]) / np.timedelta64(1, "ns") * 1e-9
@@ -353,7 +359,7 @@ def _read_uff(path: Path, channels) -> list[Channel]:
         idx = [i for i, t in enumerate(uff.get_set_types()) if int(t) == 58]
         sets = uff.read_sets(idx) if idx else []
     except Exception as exc:  # noqa: BLE001 - pyuff raises bare Exception
-        raise TimeSeriesError(f"{path} is not a readable UFF file: {exc}") from None
+        raise TimeSeriesError(f"{path} is not a readable UFF file: {_first_line(exc)}") from None
     sets = [sets] if isinstance(sets, dict) else list(sets)
     if not sets:
         raise TimeSeriesError(f"{path} holds no UFF data set 58 (function at nodal DOF)")
@@ -549,7 +555,7 @@ def _read_mat(path: Path, channels) -> list[Channel]:
         try:
             f = h5py.File(str(path), "r")
         except OSError as exc:
-            raise TimeSeriesError(f"{path} is not a readable MATLAB v7.3 (HDF5) file: {exc}") from None
+            raise TimeSeriesError(f"{path} is not a readable MATLAB v7.3 (HDF5) file: {_first_line(exc)}") from None
         with f:
             return _collect(path, _mat_entries(path, _mat_tree_h5(f), "", None), channels)
     if version < 0:
@@ -557,7 +563,7 @@ def _read_mat(path: Path, channels) -> list[Channel]:
     try:
         tree = scipy.io.loadmat(str(path), simplify_cells=True)
     except Exception as exc:  # noqa: BLE001 - scipy raises several kinds for a bad file
-        raise TimeSeriesError(f"{path} is not a readable MATLAB .mat file: {exc}") from None
+        raise TimeSeriesError(f"{path} is not a readable MATLAB .mat file: {_first_line(exc)}") from None
     return _collect(path, _mat_entries(path, tree, "", None), channels)
 
 
