@@ -19,8 +19,7 @@ A channel is named as the file names it. Where the same name occurs more than on
 (the same signal logged in two MDF channel groups, ``Channel 1`` in every TDMS group) every
 occurrence inside a group is named ``"<group>/<name>"`` (one outside any group keeps its plain
 name); where that is still not unique (two groups with the same name, or no group names) the
-occurrences are numbered ``"<group>/<name>#1"``, ``#2``, ... in
-file order. A ``channels`` entry may always be given as ``"<group>/<name>"``, also for a name
+occurrences are numbered ``"<group>/<name>#1"``, ``#2``, ... in file order. A ``channels`` entry may always be given as ``"<group>/<name>"``, also for a name
 that is unique.
 
 Uniform sampling
@@ -30,7 +29,10 @@ time vector is accepted when every sample lies within 1 % of a step of the unifo
 its first and last sample (so no sample would be misplaced by more than that if treated as
 uniform); a dropped sample, a gap or event-driven logging (CAN signals in MDF) fails with an
 error naming the channel and the first sample off the grid. The rate is ``(K - 1) / (t[-1] -
-t[0])``.
+t[0])``. CSV files keep the stricter check of :func:`dfid_fmi.io.read_timeseries_csv` (their
+time column is shared by all channels); MDF, TDMS (``wf_increment``), UFF (even abscissa) and
+RPC III files that declare a step are uniform by construction. How MATLAB variables are found
+(time vectors, units, structs as groups) is described in :func:`_mat_entries`.
 
 Errors
 ------
