@@ -86,7 +86,7 @@ plugins:
           options:
             docstring_style: numpy
             show_source: false
-            show_root_heading: true
+            show_root_heading: false
             show_root_full_path: true
             members_order: source
             filters: ["!^_"]
