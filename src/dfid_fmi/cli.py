@@ -335,6 +335,11 @@ def _cmd_paper(args) -> int:
 def _cmd_target(args) -> int:
     import numpy as np
 
+    if getattr(args, "target_command", None) == "prepare":
+        return _cmd_target_prepare(args)
+    if args.out is None:
+        raise DfidConfigError("--out is required (the CSV file to write)", field="--out")
+
     from .io import write_timeseries_csv
     from .targets import band_energy_shares, preset_target
 
@@ -342,6 +347,38 @@ def _cmd_target(args) -> int:
     path = write_timeseries_csv(args.out, np.arange(d.shape[0]) * args.step, d, [args.name])
     print(f"{args.preset} target, {args.duration:g} s at {1 / args.step:g} Hz, seed {args.seed}: {path}")
     print((100 * band_energy_shares(d, args.step)).round(2).to_string(header=False) + "   (% of dynamic energy)")
+    return 0
+
+
+def _cmd_target_prepare(args) -> int:
+    from pathlib import Path
+
+    from .prepare import OPTIONS, cuts_path, html_path, prepare_target
+
+    scale = _parse_named(args.scale, "--scale")
+    out = Path(args.out)
+    if out.suffix.lower() != ".csv":
+        raise DfidConfigError(f"--out {out}: the target is written as CSV; give a .csv file", field="--out")
+    try:
+        prep = prepare_target(args.input, channels=args.channel, scale=scale, detrend=args.detrend, band=args.band,
+                              step_size=args.step_size, crop=args.crop, fade=args.fade, keep_damage=args.keep_damage,
+                              window_s=args.window, crossfade_s=args.crossfade,
+                              damage_exponent=args.damage_exponent, fmu=args.fmu)
+    except DfidConfigError as exc:
+        flag = OPTIONS.get(exc.field)
+        if flag is None or not str(exc).startswith(exc.field):
+            raise
+        raise type(exc)(flag + str(exc)[len(exc.field):], field=flag) from None
+    prep.write(out, html=not args.no_html)
+    from .report import markdown_table
+
+    r = prep.report
+    show = r[["channel", "time_kept_pct", "damage_kept_pct", "rms_change_pct", "psd_change_db",
+              "psd_shape_change_db", "max_step_before", "max_step_at_joins"]]
+    print(markdown_table(show), end="")
+    print(f"{args.input} -> {out}: {len(prep.frame.columns)} channel(s) {list(prep.frame.columns)}, "
+          f"{len(prep.frame)} samples at {prep.step_size:g} s ({len(prep.frame) * prep.step_size:g} s)")
+    print(f"wrote {out}, {cuts_path(out)}" + ("" if args.no_html else f", {html_path(out)}"))
     return 0
 
 
@@ -507,8 +544,10 @@ def _add_other_parsers(sub):
     tp.add_argument("--step", type=float, default=0.001, help="time step in s (default 0.001)")
     tp.add_argument("--seed", type=int, default=0)
     tp.add_argument("--name", default="y", help="column name (the FMU output, default y)")
-    tp.add_argument("--out", required=True, help="CSV file to write")
+    tp.add_argument("--out", help="CSV file to write (required)")
     tp.set_defaults(func=_cmd_target)
+    tsub = tp.add_subparsers(dest="target_command", metavar="SUBCOMMAND")
+    _add_target_prepare_parser(tsub)
     cp = sub.add_parser("campaign", help="run (or resume) a DFID campaign from a TOML file")
     cp.add_argument("file", help="campaign TOML file")
     cp.add_argument("--out", required=True, help="output folder")
@@ -520,6 +559,38 @@ def _add_other_parsers(sub):
     rep.add_argument("folder", help="campaign output folder or dfid run folder")
     rep.add_argument("--out", help="HTML file (default FOLDER/report.html)")
     rep.set_defaults(func=_cmd_report)
+
+
+def _add_target_prepare_parser(tsub):
+    from .prepare import DETRENDS
+
+    pr = tsub.add_parser("prepare", help="make a target from a recording: channels, scaling, detrend, band-pass, "
+                                         "resampling, crop, fades, fatigue editing; writes TARGET.csv, "
+                                         "TARGET.cuts.csv and a before/after page TARGET.html")
+    pr.add_argument("input", help="the recording (a data-logger file; CSV with time first)")
+    pr.add_argument("--out", required=True, help="target CSV to write (TARGET.cuts.csv and TARGET.html beside it)")
+    pr.add_argument("--channel", action="append", metavar="NAME[=NEWNAME]",
+                    help="keep this channel, renamed (e.g. to the FMU's output), repeatable (default: all)")
+    pr.add_argument("--scale", action="append", metavar="NAME=FACTOR", help="multiply a channel, repeatable")
+    pr.add_argument("--detrend", choices=sorted(DETRENDS), help="remove the mean or a linear drift")
+    pr.add_argument("--band", metavar="A:B", help="zero-phase band-pass A to B Hz (A = 0: low-pass)")
+    pr.add_argument("--step-size", type=float, metavar="S",
+                    help="the rig's step [s]: resample with an anti-alias filter (default: the FMU's step, else "
+                         "the recording's)")
+    pr.add_argument("--crop", metavar="T0:T1", help="keep T0 to T1 s of the recording")
+    pr.add_argument("--fade", type=float, metavar="S", help="raised-cosine fade from and to zero at the ends [s]")
+    pr.add_argument("--keep-damage", type=float, metavar="FRACTION",
+                    help="fatigue editing: cut the stretches that carry little rainflow pseudo-damage, keeping "
+                         "this share of every channel's (e.g. 0.95)")
+    pr.add_argument("--window", type=float, metavar="S",
+                    help="fatigue-editing window [s] (default: 4 periods of the lowest band frequency)")
+    pr.add_argument("--crossfade", type=float, metavar="S",
+                    help="crossfade at each cut [s] (default: 1 period of the lowest band frequency)")
+    pr.add_argument("--damage-exponent", type=float, default=5.0, help="Basquin exponent of the pseudo-damage (5)")
+    pr.add_argument("--fmu", help="check the channels are this FMU's outputs and the step suits it "
+                                  "(FMU path or bundled model name)")
+    pr.add_argument("--no-html", action="store_true", help="do not write the before/after page")
+    pr.set_defaults(func=_cmd_target)
 
 
 def _add_iterate_parser(sub):
@@ -574,7 +645,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: options whose value may start with "-" (``--ramp -12:3``), which argparse would take for an option
-_NEGATIVE_VALUE_OPTIONS = ("--ramp", "--band", "--slice", "--damage-band", "--target-shift")
+_NEGATIVE_VALUE_OPTIONS = ("--ramp", "--band", "--slice", "--damage-band", "--target-shift", "--crop")
 
 
 def _join_negative_values(argv: list) -> list:
