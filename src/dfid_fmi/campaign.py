@@ -24,7 +24,11 @@ File format (see ``examples/campaign_paper.toml``)::
                           abort_response = {y = 0.12} (a test leaving it ends the case)
     [targets.NAME]        preset (+ seed, duration_s, options = {...}); a plant with P outputs gets
                           P independent signals (seeds seed .. seed+P-1); or file = "target.csv" /
-                          "target.rsp" (CSV or RPC III; + resample)
+                          "target.rsp" (CSV or RPC III; + resample); with file = a recording, prepare =
+                          {channels = ["ch1=y"], scale, detrend, band = [a, b], step_size, crop = [t0, t1],
+                          fade, keep_damage, window_s, crossfade_s, damage_exponent, fmu, out, html}
+                          makes the target from it as ``dfid target prepare`` does (written on load to out,
+                          default prepared/NAME.csv beside the campaign file, with its .cuts.csv and .html)
     [identification]      method (any of dfid_fmi.identify.METHODS), rms, band_hz, duration_s,
                           n_taps, epochs, mu_n, nperseg, seed; without rms, band, level and FIR
                           length come from the target, as in ``dfid run``
@@ -226,15 +230,48 @@ def _targets(ck, data: dict, base: Path) -> dict:
     targets = {}
     for name, t in data["targets"].items():
         keys = ("targets", name)
-        ck.table(t, keys, {"preset", "csv", "file", "seed", "duration_s", "options", "resample"})
+        ck.table(t, keys, {"preset", "csv", "file", "seed", "duration_s", "options", "resample", "prepare"})
         if "csv" in t and "file" in t:
             ck.fail(keys, "give one of 'csv' or 'file'")
         rename = {"file": "csv"} if "csv" in t else None
         t = {("file" if k == "csv" else k): v for k, v in t.items()}
         if ("preset" in t) == ("file" in t):
             ck.fail(keys, "give exactly one of 'preset' or 'file' (CSV or RPC III)")
+        if "prepare" in t:
+            t = dict(t)
+            t["file"] = _prepared_target(ck, keys, name, t.pop("prepare"), t["file"], base)
         targets[name] = _build(ck, keys, TargetSpec, rename=rename, base_dir=str(base), **t)
     return targets
+
+
+#: keys of a target's ``prepare`` table: :func:`dfid_fmi.prepare.prepare_target`'s keywords, out and html
+_PREPARE_KEYS = {"channels", "scale", "detrend", "band", "step_size", "crop", "fade", "keep_damage", "window_s",
+                 "crossfade_s", "damage_exponent", "fmu", "out", "html"}
+
+
+def _prepared_target(ck, keys: tuple, name: str, opts, recording, base: Path) -> str:
+    """Prepare the target of ``[targets.NAME]`` from its recording (``file``) and write it; its path."""
+    from .prepare import prepare_target
+
+    keys = keys + ("prepare",)
+    ck.table(opts, keys, _PREPARE_KEYS)
+    opts = dict(opts)
+    out = base / str(opts.pop("out", f"prepared/{_safe(name)}.csv"))
+    html = opts.pop("html", True)
+    if not isinstance(html, bool):
+        ck.fail(keys + ("html",), f"must be true or false, got {html!r}")
+    if "fmu" in opts and (base / str(opts["fmu"])).is_file():
+        opts["fmu"] = str(base / str(opts["fmu"]))
+    try:
+        prep = prepare_target(base / str(recording), **opts)
+    except DfidError as exc:
+        field_name = getattr(exc, "field", None)
+        msg = str(exc)
+        if field_name and msg.startswith(field_name + " "):
+            msg = msg[len(field_name) + 1:]
+        ck.fail(keys + ((field_name,) if field_name in opts else ()), msg)
+    prep.write(out, html=html)
+    return str(out)
 
 
 def _methods(ck, data: dict) -> dict:

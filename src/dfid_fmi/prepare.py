@@ -15,11 +15,14 @@ DataFrame, or a list of :class:`~dfid_fmi.daq.Channel`) and applies, in this ord
 5. **offset or drift removal** (``detrend``: ``"mean"`` or ``"linear"``, :func:`scipy.signal.detrend`);
 6. **zero-phase band-pass** (``band``: ``(low, high)`` Hz, a Butterworth filter run forward and
    backward with :func:`scipy.signal.sosfiltfilt`, so no phase lag between channels or against
-   the recording; ``low = 0`` is a low-pass);
+   the recording; ``low = 0`` is a low-pass; the record is extended at both ends by three periods
+   of the lowest edge, but its first and last seconds still carry some of the filter's start-up
+   transient: ``fade`` or ``crop`` them away);
 7. **fatigue editing** (``keep_damage``, see :func:`fatigue_edit`): the stretches that carry
    almost no pseudo-damage on any channel are cut out, the remaining ones joined with crossfades;
-8. **fades** (``fade``: seconds of raised cosine from zero at the start and back to zero at the
-   end, so the rig starts and ends at rest).
+8. **fades** (``fade``: seconds of raised cosine from each channel's mean at the start and back to
+   it at the end, so the rig starts and ends at rest: at zero after ``detrend``, at the operating
+   point, such as a ride height, without).
 
 With ``fmu``, every target channel must be one of the FMU's outputs and the step must suit the
 FMU (a co-simulation FMU's fixed internal step or fixed communication step); without
@@ -315,7 +318,10 @@ def _band_filter(x: np.ndarray, band, step_size: float, order: int = BAND_ORDER)
         sos = butter(order, hi, btype="lowpass", fs=fs, output="sos")
     else:
         sos = butter(order, [lo, hi], btype="bandpass", fs=fs, output="sos")
-    return sosfiltfilt(sos, x, axis=0)
+    # the ends extended (odd: value and slope continue) by three periods of the lowest edge, so the
+    # filter's start-up transient dies out before the record begins
+    pad = int(min(x.shape[0] - 1, 3 * fs / (lo if lo > 0 else hi)))
+    return sosfiltfilt(sos, x, axis=0, padtype="odd", padlen=max(pad, 0))
 
 
 def _raised_cosine(n: int) -> np.ndarray:
@@ -748,9 +754,11 @@ def prepare_target(source, *, channels=None, scale=None, detrend=None, band=None
             _fail("fade", f"{fade:g} s at both ends is longer than the edited record ({x.shape[0] * step_size:g} s)")
         w = _raised_cosine(n)[:, None]
         x = np.array(x)
-        x[:n] *= w
-        x[x.shape[0] - n:] *= w[::-1]
-        steps.append(("fade", f"{fade:g} s raised cosine from 0 at the start and to 0 at the end"))
+        rest = x.mean(axis=0)
+        x[:n] = rest + w * (x[:n] - rest)
+        x[x.shape[0] - n:] = rest + w[::-1] * (x[x.shape[0] - n:] - rest)
+        steps.append(("fade", f"{fade:g} s raised cosine from each channel's mean at the start and back to it at "
+                              "the end"))
     if fmu_note:
         steps.append(("FMU check", fmu_note))
     cuts = _cut_table(segs, info["fades"], t, step_size)
