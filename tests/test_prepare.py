@@ -88,7 +88,10 @@ def test_band_pass_is_zero_phase_and_removes_what_is_outside():
     outside = p[(f < 1) | (f > 20)].sum()
     assert outside <= 1e-6 * p.sum()
     assert _amplitude(out[core], fs, 5.0) == pytest.approx(1.0, rel=0.01)
-    lag = np.argmax(np.correlate(out[core], inside[core], "full")) - (core.stop - core.start - 1)
+    from scipy.signal import correlate, correlation_lags
+
+    xc = correlate(out[core], inside[core], method="fft")
+    lag = correlation_lags(core.stop - core.start, core.stop - core.start)[np.argmax(xc)]
     assert lag == 0                                                 # no phase lag
     low = prepare_target(_frame(t, y=y), band="0:20").frame["y"].to_numpy()    # 0: a low-pass
     assert _amplitude(low[core], fs, 0.1) > 0.9 and _amplitude(low[core], fs, 150) < 1e-3
@@ -143,6 +146,9 @@ def test_fade_shape():
     np.testing.assert_allclose(out[-n:] - rest, w[::-1] * (before[-n:] - rest), atol=1e-12)
     np.testing.assert_allclose(out[n:-n], before[n:-n])
     assert out[0] == pytest.approx(rest)
+    out = prepare_target(_frame(t, y=y), fade=0.5, rest={"y": 1.5}).frame["y"].to_numpy()
+    np.testing.assert_allclose(out[:n] - 1.5, w * (before[:n] - 1.5), atol=1e-12)
+    assert out[0] == out[-1] == 1.5
 
 
 # --------------------------------------------------------------------------- fatigue editing
@@ -221,12 +227,12 @@ def test_fmu_names_and_step(fmu2_path, tmp_path):
 
 @pytest.fixture(scope="module")
 def quiet_recording(tmp_path_factory):
-    """16 s of a suspension displacement around its ride height with a quiet stretch from 5 to 11 s."""
+    """10 s of a suspension displacement around its ride height, quiet from 3.5 to 6.5 s (0.5 s ramps)."""
     from dfid_fmi.targets import filtered_noise_target
 
-    d = filtered_noise_target(16.0, STEP, cutoff_hz=4.0, rms=0.01, seed=5)[:, 0]
+    d = filtered_noise_target(10.0, STEP, cutoff_hz=4.0, rms=0.01, seed=5)[:, 0]
     t = np.arange(d.size) * STEP
-    env = np.where((t > 5) & (t < 11), 0.03, 1.0)
+    env = 1.0 - 0.97 * np.clip(np.minimum(t - 3.0, 7.0 - t) / 0.5, 0.0, 1.0)
     rec = -0.05 + (d + 0.05) * env
     path = tmp_path_factory.mktemp("rec") / "logger.csv"
     write_timeseries_csv(path, t, np.column_stack([rec, np.zeros_like(rec)]), ["disp", "other"])
@@ -244,9 +250,9 @@ def test_cli_writes_target_cuts_and_page(quiet_recording, tmp_path, capsys):
     assert "| y |" in text and f"wrote {out}" in text
     target = pd.read_csv(out)
     assert list(target.columns) == ["time", "y"] and target["time"].iloc[0] == 0.0
-    assert len(target) < 12000                                      # the quiet stretch is gone
+    assert len(target) <= 8000                                       # the quiet stretch is gone
     cuts = pd.read_csv(cuts_path(out))
-    assert len(cuts) >= 2 and cuts["start_s"].iloc[1] >= 10.0
+    assert len(cuts) >= 2 and not any(s < 5.5 and e > 4.0 for s, e in zip(cuts["start_s"], cuts["end_s"]))
     page = html_path(out).read_text()
     for kind in ("time", "psd", "damage"):
         assert f"data-kind='{kind}'" in page
@@ -267,6 +273,7 @@ def test_cli_writes_target_cuts_and_page(quiet_recording, tmp_path, capsys):
     (["--fade", "10"], "--fade 10 s at both ends is longer than the record"),
     (["--step-size", "0"], "--step-size must be a positive number"),
     (["--keep-damage", "0.9", "--window", "20"], "--window 20 s gives windows of 20000 samples"),
+    (["--keep-damage", "0.9", "--window", "1", "--crossfade", "0.8"], "--crossfade 0.8 s is longer than half"),
 ])
 def test_cli_errors_are_one_line_and_write_nothing(quiet_recording, tmp_path, capsys, args, match):
     from dfid_fmi.cli import main
@@ -284,8 +291,10 @@ def test_run_on_an_edited_target_converges(quiet_recording, tmp_path, capsys):
 
     out = tmp_path / "edited.csv"
     assert main(["target", "prepare", str(quiet_recording), "--out", str(out), "--channel", "disp=y",
-                 "--keep-damage", "0.95", "--window", "1", "--crossfade", "0.25", "--no-html"]) == 0
+                 "--keep-damage", "0.95", "--window", "1", "--crossfade", "0.25", "--fade", "0.5", "--rest", "y=-0.05",
+                 "--no-html"]) == 0
     capsys.readouterr()
+    assert len(pd.read_csv(out)) <= 8000
     rc = main(["run", "--fmu", "suspension", "--input", "F", "--output", "y", "--target", str(out),
                "--max-iter", "30", "--out", str(tmp_path / "run")])
     text = capsys.readouterr().out
@@ -306,7 +315,7 @@ def test_campaign_target_from_a_recording(quiet_recording, tmp_path):
     camp = load_campaign(toml)
     path = tmp_path / "prepared" / "road.csv"
     assert camp.targets["road"].file == str(path.resolve()) and cuts_path(path).is_file()
-    assert list(pd.read_csv(path).columns) == ["time", "y"] and len(pd.read_csv(path)) < 12000
+    assert list(pd.read_csv(path).columns) == ["time", "y"] and len(pd.read_csv(path)) <= 8000
     toml.write_text(toml.read_text().replace("keep_damage = 0.95", "keep_damage = 2"))
     with pytest.raises(CampaignError, match=r"c.toml:\d+: targets.road.prepare.keep_damage: is the share"):
         load_campaign(toml)

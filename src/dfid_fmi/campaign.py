@@ -26,7 +26,7 @@ File format (see ``examples/campaign_paper.toml``)::
                           P independent signals (seeds seed .. seed+P-1); or file = "target.csv" /
                           "target.rsp" (CSV or RPC III; + resample); with file = a recording, prepare =
                           {channels = ["ch1=y"], scale, detrend, band = [a, b], step_size, crop = [t0, t1],
-                          fade, keep_damage, window_s, crossfade_s, damage_exponent, fmu, out, html}
+                          fade, rest = {y = -0.05}, keep_damage, window_s, crossfade_s, damage_exponent, fmu, out, html}
                           makes the target from it as ``dfid target prepare`` does (written on load to out,
                           default prepared/NAME.csv beside the campaign file, with its .cuts.csv and .html)
     [identification]      method (any of dfid_fmi.identify.METHODS), rms, band_hz, duration_s,
@@ -246,7 +246,7 @@ def _targets(ck, data: dict, base: Path) -> dict:
 
 #: keys of a target's ``prepare`` table: :func:`dfid_fmi.prepare.prepare_target`'s keywords, out and html
 _PREPARE_KEYS = {"channels", "scale", "detrend", "band", "step_size", "crop", "fade", "keep_damage", "window_s",
-                 "crossfade_s", "damage_exponent", "fmu", "out", "html"}
+                 "crossfade_s", "damage_exponent", "fmu", "rest", "out", "html"}
 
 
 def _prepared_target(ck, keys: tuple, name: str, opts, recording, base: Path) -> str:

@@ -363,7 +363,8 @@ def _cmd_target_prepare(args) -> int:
         prep = prepare_target(args.input, channels=args.channel, scale=scale, detrend=args.detrend, band=args.band,
                               step_size=args.step_size, crop=args.crop, fade=args.fade, keep_damage=args.keep_damage,
                               window_s=args.window, crossfade_s=args.crossfade,
-                              damage_exponent=args.damage_exponent, fmu=args.fmu)
+                              damage_exponent=args.damage_exponent, fmu=args.fmu,
+                              rest=_parse_named(args.rest, "--rest"))
     except DfidConfigError as exc:
         flag = OPTIONS.get(exc.field)
         if flag is None or not str(exc).startswith(exc.field):
@@ -578,7 +579,11 @@ def _add_target_prepare_parser(tsub):
                     help="the rig's step [s]: resample with an anti-alias filter (default: the FMU's step, else "
                          "the recording's)")
     pr.add_argument("--crop", metavar="T0:T1", help="keep T0 to T1 s of the recording")
-    pr.add_argument("--fade", type=float, metavar="S", help="raised-cosine fade from and to zero at the ends [s]")
+    pr.add_argument("--fade", type=float, metavar="S",
+                    help="raised-cosine fade from and to the rest value (--rest) at the ends [s]")
+    pr.add_argument("--rest", action="append", metavar="NAME=VALUE",
+                    help="a channel's rest value (the rig's operating point) the fades go from and to, "
+                         "repeatable (default: its mean, zero after --detrend)")
     pr.add_argument("--keep-damage", type=float, metavar="FRACTION",
                     help="fatigue editing: cut the stretches that carry little rainflow pseudo-damage, keeping "
                          "this share of every channel's (e.g. 0.95)")

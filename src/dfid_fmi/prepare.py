@@ -20,9 +20,9 @@ DataFrame, or a list of :class:`~dfid_fmi.daq.Channel`) and applies, in this ord
    transient: ``fade`` or ``crop`` them away);
 7. **fatigue editing** (``keep_damage``, see :func:`fatigue_edit`): the stretches that carry
    almost no pseudo-damage on any channel are cut out, the remaining ones joined with crossfades;
-8. **fades** (``fade``: seconds of raised cosine from each channel's mean at the start and back to
-   it at the end, so the rig starts and ends at rest: at zero after ``detrend``, at the operating
-   point, such as a ride height, without).
+8. **fades** (``fade``: seconds of raised cosine from the rig's rest at the start and back to it
+   at the end, so the rig starts and ends at rest; ``rest``: that value per channel, such as a ride
+   height; default the channel's mean, zero after ``detrend``).
 
 With ``fmu``, every target channel must be one of the FMU's outputs and the step must suit the
 FMU (a co-simulation FMU's fixed internal step or fixed communication step); without
@@ -72,7 +72,7 @@ RATE_RTOL = 1e-6
 OPTIONS = {"channels": "--channel", "scale": "--scale", "detrend": "--detrend", "band": "--band",
            "step_size": "--step-size", "crop": "--crop", "fade": "--fade", "keep_damage": "--keep-damage",
            "window_s": "--window", "crossfade_s": "--crossfade", "damage_exponent": "--damage-exponent",
-           "fmu": "--fmu"}
+           "fmu": "--fmu", "rest": "--rest"}
 
 
 def _fail(field_name: str, msg: str, cls=DfidConfigError):
@@ -510,7 +510,7 @@ def fatigue_edit(x, step_size: float, keep_damage: float, window_s: float | None
         share = np.where(short, np.minimum(1.0, share + (keep_damage - kept) + 1e-3), share)
     return x.copy(), [[0, k_total]], {"window": n_w, "crossfade": n_x, "fades": [0], "step_ratio": [],
                                       "damage_kept": np.ones(x.shape[1]), "windows": len(edges) - 1,
-                                      "kept_windows": len(edges) - 1, "low_hz": f_low}
+                                      "kept_windows": len(edges) - 1, "low_hz": f_low, "kept_all": True}
 
 
 # --------------------------------------------------------------------------- cut list
@@ -573,15 +573,17 @@ def _report(before, target, names, raw, scale, units, step_size, segs, info, kep
     db = pseudo_damage_columns(b)
     da = pseudo_damage_columns(a)
     fs = 1.0 / step_size
-    try:
-        bands = psd_bands_for(b, fs)
-        pb = band_psd(b, fs, bands) / b.shape[0] ** 2          # record energy -> mean power (Parseval)
-        pa = band_psd(a, fs, bands) / a.shape[0] ** 2
-        psd_db, psd_hz = worst_band_db(pa, pb, bands)
-        with np.errstate(divide="ignore", invalid="ignore"):   # the shape: each record over its own total
-            shape_db, _ = worst_band_db(pa / np.nansum(pa, axis=0), pb / np.nansum(pb, axis=0), bands)
-    except DfidConfigError:
-        psd_db = psd_hz = shape_db = np.full(len(names), np.nan)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "All-NaN slice", RuntimeWarning)   # a channel without content
+        try:
+            bands = psd_bands_for(b, fs)
+            pb = band_psd(b, fs, bands) / b.shape[0] ** 2          # record energy -> mean power (Parseval)
+            pa = band_psd(a, fs, bands) / a.shape[0] ** 2
+            psd_db, psd_hz = worst_band_db(pa, pb, bands)
+            with np.errstate(divide="ignore", invalid="ignore"):   # the shape: each record over its own total
+                shape_db, _ = worst_band_db(pa / np.nansum(pa, axis=0), pb / np.nansum(pb, axis=0), bands)
+        except DfidConfigError:
+            psd_db = psd_hz = shape_db = np.full(len(names), np.nan)
     rb = np.sqrt(np.mean((b - b.mean(axis=0)) ** 2, axis=0))
     ra = np.sqrt(np.mean((a - a.mean(axis=0)) ** 2, axis=0))
     dmax = np.max(np.abs(np.diff(b, axis=0)), axis=0)
@@ -606,7 +608,7 @@ def _report(before, target, names, raw, scale, units, step_size, segs, info, kep
 
 def prepare_target(source, *, channels=None, scale=None, detrend=None, band=None, step_size=None, crop=None,
                    fade=None, keep_damage=None, window_s=None, crossfade_s=None, damage_exponent: float = 5.0,
-                   fmu=None) -> PreparedTarget:
+                   fmu=None, rest=None) -> PreparedTarget:
     """Prepare a target from a recording (see the module's description for the order of the steps).
 
     Parameters
@@ -626,6 +628,9 @@ def prepare_target(source, *, channels=None, scale=None, detrend=None, band=None
         In the recording's time.
     fade : float, optional
         Raised-cosine fade-in and fade-out length [s].
+    rest : dict {name: value}, optional
+        The value a channel fades from and to: the rig's rest (an operating point such as a ride
+        height; default the channel's mean, zero after ``detrend``).
     keep_damage : float in (0, 1], optional
         Fatigue editing (:func:`fatigue_edit`): the share of every channel's pseudo-damage to keep.
     window_s, crossfade_s, damage_exponent
@@ -659,6 +664,7 @@ def prepare_target(source, *, channels=None, scale=None, detrend=None, band=None
     scale = dict(scale or {})
     for k, v in scale.items():
         scale[k] = _number(v, "scale", positive=False)
+    rests = {str(k): _number(v, "rest", positive=False) for k, v in dict(rest or {}).items()}
 
     chans, label = _recording(source, None if cmap is None else list(cmap))
     cmap = cmap or {c.name: c.name for c in chans}
@@ -668,6 +674,9 @@ def prepare_target(source, *, channels=None, scale=None, detrend=None, band=None
         if k not in raw and k not in cmap:
             _fail("scale", f"{k}=...: no channel {k!r}; the channels are {names}")
     factors = {n: scale.get(n, scale.get(raw[n].name, 1.0)) for n in names}
+    for k in rests:
+        if k not in names:
+            _fail("rest", f"{k}=...: no target channel {k!r}; the channels are {names}")
     units = {n: raw[n].unit for n in names}
     steps = [("read", f"{label}: {len(chans)} channel(s) " + ", ".join(
         f"{c.name}{' -> ' + cmap[c.name] if cmap[c.name] != c.name else ''} ({c.rate_hz:g} Hz"
@@ -747,18 +756,22 @@ def prepare_target(source, *, channels=None, scale=None, detrend=None, band=None
         steps.append(("fatigue edit", f"keep {100 * keep_damage:g} % of every channel's pseudo-damage (rainflow, "
                                       f"exponent {damage_exponent:g}): windows of {info['window'] * step_size:g} s, "
                                       f"{info['kept_windows']} of {info['windows']} kept in {len(segs)} segment(s), "
-                                      f"joined with {info['crossfade'] * step_size:g} s raised-cosine crossfades"))
+                                      f"joined with {info['crossfade'] * step_size:g} s raised-cosine crossfades"
+                                      + ("; nothing cut: no selection short of every window keeps that share "
+                                         "(cycles longer than a window carry the damage: try a longer --window)"
+                                         if info.get("kept_all") else "")))
     if fade is not None:
         n = int(round(fade / step_size))
         if 2 * n > x.shape[0]:
             _fail("fade", f"{fade:g} s at both ends is longer than the edited record ({x.shape[0] * step_size:g} s)")
         w = _raised_cosine(n)[:, None]
         x = np.array(x)
-        rest = x.mean(axis=0)
+        rest = np.array([rests.get(nm, mean) for nm, mean in zip(names, x.mean(axis=0))])
         x[:n] = rest + w * (x[:n] - rest)
         x[x.shape[0] - n:] = rest + w[::-1] * (x[x.shape[0] - n:] - rest)
-        steps.append(("fade", f"{fade:g} s raised cosine from each channel's mean at the start and back to it at "
-                              "the end"))
+        steps.append(("fade", f"{fade:g} s raised cosine from the rest value at the start and back to it at the "
+                              "end: " + ", ".join(f"{nm} {r:g}" + ("" if nm in rests else " (its mean)")
+                                                  for nm, r in zip(names, rest))))
     if fmu_note:
         steps.append(("FMU check", fmu_note))
     cuts = _cut_table(segs, info["fades"], t, step_size)
