@@ -141,7 +141,7 @@ class PreparedTarget:
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
         paths = [write_timeseries_csv(out, self.frame.index.to_numpy(), self.frame.to_numpy(), list(self.frame.columns))]
-        paths.append(atomic_write(cuts_path(out), lambda tmp: self.cuts.to_csv(tmp, index=False, float_format="%.17g")))
+        paths.append(atomic_write(cuts_path(out), lambda tmp: self.cuts.to_csv(tmp, index=False, float_format="%.15g")))
         if html:
             from .prepare_report import write_prepare_html
 
@@ -520,9 +520,10 @@ def _cut_table(segs, fades, t, step_size):
 
     rows, start = [], 0.0
     for i, (a, b) in enumerate(segs):
-        rows.append({"segment": i, "start_s": float(t[a]), "end_s": float(t[a]) + (b - a) * step_size,
-                     "target_start_s": start, "duration_s": (b - a) * step_size,
-                     "crossfade_s": fades[i] * step_size})
+        r = 9 - int(np.floor(np.log10(step_size)))             # decimals: a billionth of a step
+        rows.append({"segment": i, "start_s": round(float(t[a]), r), "end_s": round(float(t[a]) + (b - a) * step_size, r),
+                     "target_start_s": round(start, r), "duration_s": round((b - a) * step_size, r),
+                     "crossfade_s": round(fades[i] * step_size, r)})
         start += (b - a) * step_size
     return pd.DataFrame(rows)
 

@@ -119,8 +119,8 @@ def _fig_damage(prep, plt) -> str:
                label=f"time kept {float(r['time_kept_pct'].iloc[0]):.1f} %")
     ax.set_xticks(x, list(r["channel"]))
     ax.set_ylabel("pseudo-damage [% of before]")
-    ax.set_ylim(0, 115)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.set_ylim(0, 135)
+    ax.legend(fontsize=8, loc="upper center", ncol=3)
     ax.grid(True, axis="y", alpha=0.3)
     fig.tight_layout()
     return _png(fig, "damage", "Rainflow pseudo-damage per channel, target over the signal before editing "
