@@ -339,3 +339,20 @@ def test_missing_optional_library_gives_the_install_hint(tmp_path, monkeypatch, 
 
         scipy.io.savemat(tmp_path / "v5.mat", {"time": T1, "acc": A})
         assert [c.name for c in read_recording(tmp_path / "v5.mat")] == ["acc"]
+
+
+def test_two_rate_mdf4_prepared_at_one_step_gives_the_target(tmp_path):
+    """Without a step the two rates are an error; `prepare_target(..., step_size=...)` resamples each channel
+    (anti-aliased) to the rig's step, which gives the samples of the recording where the rates agree."""
+    from dfid_fmi.prepare import prepare_target
+
+    path = write_mdf(tmp_path / "rec.mf4")
+    with pytest.raises(TimeSeriesError, match="different sample rates"):
+        prepare_target(path)
+    p = prepare_target(path, channels=["Front axle/acc", "Rear axle/acc"], step_size=0.01)
+    t = p.frame.index.to_numpy()
+    np.testing.assert_allclose(np.diff(t), 0.01, rtol=1e-9)
+    assert list(p.frame.columns) == ["Front axle/acc", "Rear axle/acc"]
+    assert p.units == {"Front axle/acc": "m/s^2", "Rear axle/acc": "g"}
+    # the 100 Hz channel is already at the step: its samples come through unchanged
+    np.testing.assert_allclose(p.frame["Rear axle/acc"].to_numpy(), C[: len(t)], rtol=0, atol=1e-9)

@@ -120,7 +120,7 @@ def test_multi_rate_channels_are_each_resampled_to_the_step():
     assert list(p.frame.columns) == ["fast", "slow"] and len(p.frame) == 10000
     np.testing.assert_allclose(p.frame["fast"].to_numpy()[500:9500], p.frame["slow"].to_numpy()[500:9500], atol=1e-3)
     assert p.units == {"fast": "m", "slow": "N"}
-    with pytest.raises(TimeSeriesError, match="different sample rates.*fast 2000 Hz.*slow 500 Hz"):
+    with pytest.raises(TimeSeriesError, match="different sample rates.*2000 Hz: fast.*500 Hz: slow"):
         prepare_target(chans)
 
 
@@ -265,7 +265,7 @@ def test_cli_writes_target_cuts_and_page(quiet_recording, tmp_path, capsys):
     (["--keep-damage", "1.5"], "--keep-damage is the share of pseudo-damage to keep, in (0, 1], got 1.5"),
     (["--band", "20:5"], "--band takes LOW:HIGH in Hz with the second larger"),
     (["--band", "1:600"], "--band upper edge 600 Hz is at or above the Nyquist frequency 500 Hz"),
-    (["--channel", "nope"], "has no column(s) ['nope']"),
+    (["--channel", "nope"], "has no channel 'nope'"),
     (["--channel", "disp=q", "--fmu", "suspension"], "channel 'q' is not an output of FMU Suspension.fmu"),
     (["--scale", "disp=big"], "--scale disp=big: 'big' is not a number"),
     (["--scale", "zz=2"], "--scale zz=...: no channel 'zz'"),
