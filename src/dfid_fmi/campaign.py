@@ -580,12 +580,26 @@ def run_campaign(path, out_dir, *, workers: int | None = None, scheduler: str | 
         Run failed cases again (by default a recorded failure counts as finished).
     progress : bool
         Campaign progress on stderr: cases done / total, running, failed (with the reason), ETA.
+
+    Raises
+    ------
+    FolderBusyError
+        Another process runs a campaign into ``out_dir`` (its lock names it); every case folder is
+        locked too, by the run writing it (:func:`~dfid_fmi.spec.execute`).
     """
+    from .lock import lock_folder
+
     campaign = path if isinstance(path, Campaign) else load_campaign(path)
     _resolve(campaign)
     out = Path(out_dir)
     (out / "cases").mkdir(parents=True, exist_ok=True)
     (out / "models").mkdir(parents=True, exist_ok=True)
+    with lock_folder(out):
+        return _run_locked(campaign, out, workers, scheduler, retry_failed, progress)
+
+
+def _run_locked(campaign, out, workers, scheduler, retry_failed, progress):
+    """:func:`run_campaign` once it holds the campaign folder's lock."""
     (out / "campaign.toml").write_text(campaign.path.read_text())
     todo = _todo(campaign, out, retry_failed)
     total = len(campaign.cases)

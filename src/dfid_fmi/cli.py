@@ -85,8 +85,48 @@ def _plant_spec(args, outputs=None):
     limits = {k: v for k, v in (("amplitude", _parse_named(getattr(args, "limit_amplitude", None), "--limit-amplitude")),
                                 ("rate", _parse_named(getattr(args, "limit_rate", None), "--limit-rate")),
                                 ("rms", _parse_named(getattr(args, "limit_rms", None), "--limit-rms"))) if v}
-    return PlantSpec(fmu=args.fmu, inputs=args.input or None, outputs=outputs or args.output or None,
-                     step_size=args.step_size, start=_pairs(args.start, "--start"), limits=limits)
+    try:
+        return PlantSpec(fmu=args.fmu, inputs=args.input or None, outputs=outputs or args.output or None,
+                         step_size=args.step_size, start=_pairs(args.start, "--start"), limits=limits)
+    except DfidConfigError as exc:
+        if not (exc.field or "").startswith("limits."):
+            raise
+        _, kind, *name = exc.field.split(".", 2)          # limits.amplitude.Q -> --limit-amplitude Q=...
+        flag = f"--limit-{kind}" + (f" {name[0]}={limits[kind][name[0]]:g}" if name else "")
+        why = str(exc).split(": ", 1)[-1]
+        raise DfidConfigError(f"{flag}: {name[0] + ' ' if name else ''}{why}", field=f"--limit-{kind}") from None
+
+
+def _check_threshold(value) -> None:
+    """--threshold-db must be below 0 dB: at 0 dB the first test (the rig at rest) already 'converges'."""
+    if value is not None and value >= 0:
+        raise DfidConfigError(f"--threshold-db {value:g}: the threshold must be below 0 dB (e.g. -40); NEE 0 dB is an "
+                              "error as large as the target, which the first test (a drive at rest) already meets",
+                              field="--threshold-db")
+
+
+def _check_output_file(path, flag: str) -> None:
+    """The file ``path`` can be written (its folder exists or can be made, and takes a file), before anything
+    is computed: checked by writing and removing a probe in the nearest existing folder."""
+    import os
+    from pathlib import Path
+
+    path = Path(path)
+    if path.is_dir():
+        raise DfidConfigError(f"{flag} {path}: is a folder; give a file name", field=flag)
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise DfidConfigError(f"{flag} {path}: {parent} is not a folder", field=flag)
+    probe = parent / f".dfid-write-probe.{os.getpid()}"
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+        if path.exists() and not os.access(path, os.W_OK):
+            raise PermissionError(13, "Permission denied")
+    except OSError as exc:
+        raise DfidConfigError(f"{flag} {path}: cannot write there ({exc.strerror or exc})", field=flag) from None
 
 
 def _cmd_identify(args) -> int:
@@ -103,6 +143,7 @@ def _cmd_identify(args) -> int:
         raise DfidConfigError("--rms is required: the excitation RMS in the input's units "
                               "(e.g. 2500 for the bundled suspension's force in N)", field="--rms")
     # every numeric option range-checked before the rig plays anything (the errors name the option)
+    _check_output_file(args.out, "--out")
     band = _parse_range(args.band, "--band", "LOW:HIGH in Hz")
     try:
         IdentificationSpec(method=args.method, rms=args.rms, band_hz=band, duration_s=args.duration,
@@ -170,6 +211,7 @@ def _run_spec(args):
             raise DfidConfigError(f"--{flag} is required (or --resume DIR)", field=f"--{flag}")
 
     target = TargetSpec(file=args.target, resample=args.resample)
+    _check_threshold(args.threshold_db)
     stop = StopRule(threshold_db=args.threshold_db, threshold_on=args.threshold_on, rule=args.stop_rule,
                     max_iter=args.max_iter, patience=args.patience, accept=args.accept,
                     accept_mode="and" if args.accept_and_threshold else "instead",
@@ -296,13 +338,14 @@ def _cmd_iterate(args) -> int:
     from .external import iterate_init, iterate_next, iterate_status, iterate_with_command
 
     if args.iterate_command == "init":
+        _check_threshold(args.threshold_db)
         law_options = {} if args.step is None else {"step": args.step}
         status = iterate_init(args.target, args.model, args.out, law=args.method, law_options=law_options,
                               threshold_db=args.threshold_db, threshold_on=args.threshold_on, max_iter=args.max_iter,
                               drive0=args.drive0, drive_format=args.drive_format,
                               abort_response=_parse_abort(args.abort_response), overwrite=args.overwrite)
     elif args.iterate_command == "next":
-        status = iterate_next(args.folder, args.response)
+        status = iterate_next(args.folder, args.response, force=args.force)
     elif args.iterate_command == "run":
         status = iterate_with_command(args.folder, args.rig_command, timeout_s=args.timeout)
     else:
@@ -322,8 +365,15 @@ def _cmd_convert(args) -> int:
 
 
 def _cmd_paper(args) -> int:
+    from pathlib import Path
+
     from .experiments.paper import run_paper
 
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise DfidConfigError(f"--out {out}: is a file; dfid paper writes a folder (results, figures, report)",
+                              field="--out")
+    _check_output_file(out / "results.md", "--out")
     run_paper(args.out, quick=args.quick, progress=True)
     from pathlib import Path
 
@@ -548,6 +598,9 @@ def _add_iterate_parser(sub):
     n = isub.add_parser("next", help="record the measured response to the last drive, write the next drive")
     n.add_argument("folder", help="the iteration's folder")
     n.add_argument("--response", required=True, help="measured response (CSV or RPC III .rsp)")
+    n.add_argument("--force", action="store_true",
+                   help="record a response bit-identical to an earlier test's (refused otherwise: the same file "
+                        "given twice)")
     n.set_defaults(func=_cmd_iterate)
     s = isub.add_parser("status", help="the log so far and what comes next")
     s.add_argument("folder")

@@ -12,6 +12,7 @@ __all__ = [
     "DfidInterrupted",
     "OutputError",
     "RunFolderError",
+    "FolderBusyError",
     "ResponseNeeded",
     "DfidConfigError",
     "FmuLoadError",
@@ -182,6 +183,14 @@ class OutputError(DfidError, OSError):
 
 class RunFolderError(DfidConfigError):
     """The output folder holds another run, or a run that cannot be resumed."""
+
+
+class FolderBusyError(DfidError):
+    """Another process holds the folder's lock (:mod:`dfid_fmi.lock`); the message names it, ``.path`` the folder."""
+
+    def __init__(self, message: str, path=None):
+        super().__init__(message)
+        self.path = path
 
 
 class ResponseNeeded(DfidError):

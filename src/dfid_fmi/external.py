@@ -101,14 +101,15 @@ def iterate_init(target, model, out_dir, *, law="adaptive-frf", law_options=None
                    "drive_format": drive_format, "abort_response": {k: list(v) for k, v in limits.bounds.items()},
                    "start_time": float(t[0])}
     folder = RunFolder(out_dir)
-    folder.claim(digest(description, d, m.taps, u0 if u0 is not None else 0), description, overwrite=overwrite)
-    from .io import write_timeseries_csv
+    with folder.session():                      # the folder's lock; a refused init leaves no half-made folder
+        folder.claim(digest(description, d, m.taps, u0 if u0 is not None else 0), description, overwrite=overwrite)
+        from .io import write_timeseries_csv
 
-    write_timeseries_csv(folder.path / "target.csv", t, d, names)
-    m.save(folder.path / "model.npz")
-    if u0 is not None:
-        atomic_save_npy(folder.path / "drive0.npy", u0)
-    return _advance(folder, None, progress=progress)
+        write_timeseries_csv(folder.path / "target.csv", t, d, names)
+        m.save(folder.path / "model.npz")
+        if u0 is not None:
+            atomic_save_npy(folder.path / "drive0.npy", u0)
+        return _advance(folder, None, progress=progress)
 
 
 def _load(folder: RunFolder):
@@ -127,6 +128,19 @@ def _load(folder: RunFolder):
     return spec, d, t, model, u0
 
 
+def _locked(step):
+    """Run ``step(folder, ...)`` holding the folder's lock (re-entrant: init and next hold it already)."""
+    import functools
+
+    @functools.wraps(step)
+    def wrapper(folder: RunFolder, *args, **kwargs):
+        with folder.session(create=False):
+            return step(folder, *args, **kwargs)
+
+    return wrapper
+
+
+@_locked
 def _advance(folder: RunFolder, rig, *, progress: bool = True, new_record: bool = False) -> dict:
     """Replay the recorded tests through the loop; write the next drive (rig None) or play on ``rig``."""
     from .iterate import run_dfid
@@ -187,19 +201,30 @@ def _advance(folder: RunFolder, rig, *, progress: bool = True, new_record: bool 
     return iterate_status(folder.path)
 
 
-def iterate_next(out_dir, response, *, progress: bool = True) -> dict:
+def iterate_next(out_dir, response, *, progress: bool = True, force: bool = False) -> dict:
     """Record the measured response to the pending drive, then write the next drive (or finish).
+
+    ``force``: record a response bit-identical to an earlier test's (refused otherwise: a measured
+    response never repeats to the bit, so it is the same file given twice).
 
     Raises
     ------
     RunFolderError
-        No drive is waiting for a response (the iteration finished, or was never started).
+        No drive is waiting for a response (the iteration finished, or was never started), or the
+        response is bit-identical to an earlier test's (without ``force``).
     TimeSeriesError
         The response file does not fit the drive: channels, step, length, NaN (nothing is recorded).
+    FolderBusyError
+        Another process holds the folder.
     """
+    folder = RunFolder(out_dir)
+    with folder.session(create=False):
+        return _next(folder, response, progress, force)
+
+
+def _next(folder: RunFolder, response, progress: bool, force: bool) -> dict:
     from .io import read_response
 
-    folder = RunFolder(out_dir)
     spec, target, t, model, _ = _load(folder)
     pending = folder.read_json(_PENDING)
     if not pending:
@@ -209,6 +234,15 @@ def iterate_next(out_dir, response, *, progress: bool = True) -> dict:
     n = int(pending["test"])
     drive = np.load(folder.tests / f"pending_drive_{n:04d}.npy")
     y = read_response(response, model.outputs, model.step_size, drive.shape[0])
+    folder.reopen()
+    same = folder.same_response(y, n)
+    if same is not None:
+        what = (f"{response} holds exactly the response recorded for test {same} "
+                f"({folder.tests / f'response_{same:04d}.npy'})")
+        if not force:
+            raise RunFolderError(f"{what}: a measured response never repeats to the bit (the same file given twice?); "
+                                 "nothing recorded; --force records it anyway", field="response")
+        print(f"dfid: warning: {what}; recorded anyway (--force)", file=sys.stderr)
     folder.record(n, drive, y)
     (folder.tests / f"pending_drive_{n:04d}.npy").unlink(missing_ok=True)
     return _advance(folder, None, progress=progress, new_record=True)

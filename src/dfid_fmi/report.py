@@ -656,6 +656,22 @@ def write_html_report(folder, out_path=None, *, progress: bool = False):
     folder = Path(folder)
     if not folder.is_dir():
         raise RunFolderError(f"report folder not found: {folder}", field="folder")
+    import contextlib
+
+    from .lock import lock_folder
+
+    with contextlib.ExitStack() as stack:       # read locks: no process writes the folder or a case meanwhile
+        for run_dir in [folder, *sorted(p.parent for p in folder.glob("cases/*/state.json"))]:
+            stack.enter_context(lock_folder(run_dir, shared=True))
+        return _write_report(folder, out_path, progress)
+
+
+def _write_report(folder, out_path, progress):
+    from pathlib import Path
+
+    from .errors import RunFolderError
+    from .runfolder import RunFolder
+
     # refuse a folder whose files come from different runs (a leftover of another run, a half-finished rerun)
     for run_dir in [folder, *sorted(p.parent for p in folder.glob("cases/*/state.json"))]:
         RunFolder(run_dir).check_consistent()

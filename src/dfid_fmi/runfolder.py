@@ -8,27 +8,35 @@ Layout of ``DIR`` (every file written atomically, see :mod:`dfid_fmi.files`)::
     drive.csv       the best drive so far, response.csv its response (rewritten at most once a second
                     while tests come faster; exact at the end, and the best test's files are in tests/)
     model.npz       the model the law runs on; target.csv the target
-    state.json      the commit record: tests completed, best test, status, digests of the files
+    state.json      the commit record: tests completed, best test, status, digests of the files, and the
+                    sha256 of every test file ("tests": {"drive_0000.npy": hex, ...}): a resumed run, an
+                    external-rig step and a report refuse a test file changed after it was recorded
+    .dfid-lock      while a command writes the folder (or a report reads it): who holds it (dfid_fmi.lock)
     summary.json    written when the run ends (status converged / not converged / interrupted / aborted)
 
 A test counts as completed once ``state.json`` says so: a kill at any instant leaves a folder
 whose ``state.json`` names tests whose files are all on disk. :meth:`RunFolder.claim` refuses a
 folder that holds another run (other target, FMU or options), unless told to overwrite it or to
 resume the same run; a resumed run replays the recorded tests (:class:`~dfid_fmi.rig.ReplayRig`).
+:meth:`RunFolder.session` holds the folder's lock for a whole command and removes what a refused
+command made (the folder too, when it made it), so a corrected rerun finds no half-made folder.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import io
 import json
+import os
 import shutil
 import time as _time
 from pathlib import Path
 
 import numpy as np
 
-from .errors import OutputError, RunFolderError
-from .files import atomic_save_npy, atomic_write
+from .errors import DfidInterrupted, OutputError, RunFolderError
+from .files import atomic_write
 
 __all__ = ["RunFolder", "digest", "OUTPUT_FILES"]
 
@@ -67,6 +75,17 @@ def digest(*parts) -> str:
     return h.hexdigest()
 
 
+def _npy_bytes(array) -> bytes:
+    """The bytes ``numpy.save`` writes for ``array`` (a test file's content, hashed before it is written)."""
+    buf = io.BytesIO()
+    np.save(buf, array, allow_pickle=False)
+    return buf.getvalue()
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
 def _differences(old, new, prefix="") -> list:
     """Dotted keys whose values differ between two JSON-like dicts."""
     if isinstance(old, dict) and isinstance(new, dict):
@@ -92,6 +111,51 @@ class RunFolder:
         self.state: dict = {}
         self._digests: dict = {}            # name -> (stat key, sha256): unchanged files are not re-read
         self._best_unwritten, self._csv_at = False, -float("inf")
+        self.created = False                # claim() wrote a new run.json in this session
+
+    # ------------------------------------------------------------------ one command's hold on the folder
+
+    @contextlib.contextmanager
+    def session(self, *, create: bool = True):
+        """Hold the folder's lock for a command that writes it; undo what a refused command made.
+
+        ``create``: make the folder (else it must exist). When the block raises (anything but an
+        interrupt) before a test is recorded, the files of the run it claimed are removed, and so is
+        the folder when this session made it and nothing else is in it.
+
+        Raises
+        ------
+        FolderBusyError
+            Another process holds the folder (the message names its pid, start time and command).
+        RunFolderError
+            ``create`` is false and the folder does not exist.
+        """
+        from .lock import lock_folder
+
+        made = []                                   # the folders preflight creates, deepest first
+        p = self.path
+        while not p.exists() and p != p.parent:
+            made.append(p)
+            p = p.parent
+        if create:
+            self.preflight()
+        elif not self.path.is_dir():
+            raise RunFolderError(f"folder not found: {self.path}", field="folder")
+        try:
+            with lock_folder(self.path):
+                try:
+                    yield self
+                except DfidInterrupted:
+                    raise                           # the folder says how to resume it
+                except Exception:
+                    if self.created and not self.state.get("completed_tests"):
+                        self.clear()
+                    raise
+        except BaseException:
+            for folder in made:
+                with contextlib.suppress(OSError):
+                    folder.rmdir()                  # only when empty: another process's files stay
+            raise
 
     # ------------------------------------------------------------------ before the first test
 
@@ -102,7 +166,7 @@ class RunFolder:
         except OSError as exc:
             raise OutputError(f"cannot create the output folder {self.path}: {exc.strerror or exc}",
                               path=self.path) from None
-        probe = self.path / ".dfid-write-probe"
+        probe = self.path / f".dfid-write-probe.{os.getpid()}"     # per process: two may probe at once
         atomic_write(probe, lambda tmp: tmp.write_text("probe"))
         probe.unlink()
 
@@ -173,6 +237,7 @@ class RunFolder:
                                  "another --out", field="out")
         run = {"format": FORMAT, "fingerprint": fingerprint, "spec": description}
         atomic_write(self.path / "run.json", lambda tmp: tmp.write_text(json.dumps(run, indent=2, default=str)))
+        self.created = True
         self.state = {"format": FORMAT, "fingerprint": fingerprint, "status": "running", "completed_tests": 0}
         self._write_state()
         return 0
@@ -188,16 +253,58 @@ class RunFolder:
     # ------------------------------------------------------------------ the record
 
     def recorded(self, n: int) -> tuple[list, list]:
-        """The drives and responses of the first ``n`` completed tests."""
+        """The drives and responses of the first ``n`` completed tests, each checked against its digest.
+
+        Raises
+        ------
+        RunFolderError
+            A test file is unreadable, or its sha256 is not the one ``state.json`` recorded (the message
+            names the file).
+        """
         drives, responses = [], []
         for i in range(n):
-            try:
-                drives.append(np.load(self.tests / f"drive_{i:04d}.npy", allow_pickle=False))
-                responses.append(np.load(self.tests / f"response_{i:04d}.npy", allow_pickle=False))
-            except (OSError, ValueError) as exc:
-                raise RunFolderError(f"{self.path}: test {i} is recorded as completed but its files are unreadable "
-                                     f"({exc}); start again with --overwrite", field="resume") from None
+            for kind, out in (("drive", drives), ("response", responses)):
+                path = self.tests / f"{kind}_{i:04d}.npy"
+                try:
+                    data = path.read_bytes()
+                except OSError as exc:
+                    data, error = None, exc
+                if data is not None:
+                    self._check_test_file(path, data)
+                    try:
+                        out.append(np.load(io.BytesIO(data), allow_pickle=False))
+                    except (OSError, ValueError) as exc:
+                        data, error = None, exc
+                if data is None:
+                    raise RunFolderError(f"{self.path}: test {i} is recorded as completed but {path.name} is "
+                                         f"unreadable ({error}); start again with --overwrite", field="resume")
         return drives, responses
+
+    def _check_test_file(self, path: Path, data: bytes) -> None:
+        expected = self.state.get("tests", {}).get(path.name)
+        if expected is not None and _sha256(data) != expected:
+            raise RunFolderError(f"{path} was changed after the run recorded it (its sha256 is not the one in "
+                                 f"{self.path / 'state.json'}); put the original back, or start again with "
+                                 "--overwrite", field="resume")
+
+    def _save_test(self, name: str, array) -> None:
+        """Write ``tests/<name>`` (exactly the array) and keep its sha256 for the next state.json."""
+        data = _npy_bytes(array)
+        atomic_write(self.tests / name, lambda tmp: tmp.write_bytes(data), suffix=".tmp.npy")
+        self.state.setdefault("tests", {})[name] = _sha256(data)
+
+    def same_response(self, response, n: int):
+        """The first of the first ``n`` tests whose recorded response is bit-identical to ``response``, or None."""
+        h = _sha256(_npy_bytes(np.asarray(response)))
+        recorded = self.state.get("tests", {})
+        for i in range(n):
+            name = f"response_{i:04d}.npy"
+            known = recorded.get(name)
+            if known is None and (self.tests / name).is_file():
+                known = _sha256((self.tests / name).read_bytes())     # a folder of an earlier version
+            if known == h:
+                return i
+        return None
 
     def saved_model(self):
         """The model saved by the run being resumed, or None."""
@@ -211,8 +318,8 @@ class RunFolder:
         from .io import write_timeseries_csv
 
         self.tests.mkdir(exist_ok=True)
-        atomic_save_npy(self.tests / f"drive_{it:04d}.npy", drive)
-        atomic_save_npy(self.tests / f"response_{it:04d}.npy", response)
+        self._save_test(f"drive_{it:04d}.npy", drive)
+        self._save_test(f"response_{it:04d}.npy", response)
         self._best_unwritten = self._best_unwritten or best[1] == it
         now = _time.monotonic()
         if self._best_unwritten and now - self._csv_at >= CSV_INTERVAL_S:
@@ -239,8 +346,8 @@ class RunFolder:
             raise RunFolderError(f"{self.path}: test {it} is not the next one (completed: "
                                  f"{self.state.get('completed_tests', 0)})", field="tests")
         self.tests.mkdir(exist_ok=True)
-        atomic_save_npy(self.tests / f"drive_{it:04d}.npy", drive)
-        atomic_save_npy(self.tests / f"response_{it:04d}.npy", response)
+        self._save_test(f"drive_{it:04d}.npy", drive)
+        self._save_test(f"response_{it:04d}.npy", response)
         self.state["completed_tests"] = it + 1
         self._write_state()
 
@@ -286,3 +393,11 @@ class RunFolder:
             if digest(path) != recorded[name]:
                 raise RunFolderError(f"{path} was changed after the run recorded in {self.path / 'state.json'} "
                                      "wrote it (another run wrote into this folder?)", field="folder")
+        for name, expected in state.get("tests", {}).items():
+            path = self.tests / name
+            if not path.is_file():
+                raise RunFolderError(f"{path} is missing: {self.path / 'state.json'} records it as a completed "
+                                     "test", field="folder")
+            if _sha256(path.read_bytes()) != expected:
+                raise RunFolderError(f"{path} was changed after the run recorded it (its sha256 is not the one in "
+                                     f"{self.path / 'state.json'})", field="folder")

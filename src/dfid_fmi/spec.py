@@ -176,10 +176,12 @@ class PlantSpec:
             values = value.values() if isinstance(value, dict) else [value]
             for v in values:
                 _positive(v, f"limits.{key}")
-            if isinstance(value, dict) and self.inputs is not None:
+            if isinstance(value, dict):         # checked here, before any folder is made (default: the FMU's inputs)
+                inputs = self.inputs if self.inputs is not None else tuple(
+                    c.name for c in _variables(self.path, self.start).channels("input"))
                 for name in value:
-                    if name not in self.inputs:
-                        _fail(f"limits.{key}.{name}", f"is not one of the inputs {list(self.inputs)}")
+                    if name not in inputs:
+                        _fail(f"limits.{key}.{name}", f"is not one of the inputs {list(inputs)}")
         DriveLimits(**self.limits)
         return dict(self.limits)
 
@@ -599,14 +601,24 @@ def execute(spec: RunSpec, out_dir, *, rig=None, model=None, target=None, law=No
         replayed (not played again) and the run goes on exactly as if never interrupted.
     overwrite : bool
         Empty ``out_dir`` of another run's files first (else such a folder is refused).
-    """
-    import contextlib
-    import time
 
+    Raises
+    ------
+    FolderBusyError
+        Another process is writing (or reading) ``out_dir``: its lock names the process.
+    """
     from .runfolder import RunFolder
 
     folder = RunFolder(out_dir)
-    folder.preflight()
+    with folder.session():          # the folder's lock for the whole run; a refused run leaves no half-made folder
+        return _execute(spec, folder, rig=rig, model=model, target=target, law=law, drive0=drive0,
+                        keep_responses=keep_responses, progress=progress, resume=resume, overwrite=overwrite)
+
+
+def _execute(spec, folder, *, rig, model, target, law, drive0, keep_responses, progress, resume, overwrite):
+    import contextlib
+    import time
+
     out = folder.path
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:

@@ -72,6 +72,12 @@ class StopRule:
     def __post_init__(self):
         set_ = object.__setattr__
         set_(self, "threshold_db", _number(self.threshold_db, "threshold_db", minus_inf=True))
+        if self.threshold_db >= 0:
+            # NEE 0 dB is an error as large as the target itself: the rig at rest comes near it, so a run would
+            # "converge" on its first test without iterating
+            raise DfidConfigError(f"threshold_db must be below 0 dB (e.g. -40), got {self.threshold_db:g}: 0 dB is an "
+                                  "error as large as the target, which the first test (a drive at rest) already meets",
+                                  field="threshold_db")
         if self.threshold_on not in THRESHOLD_ON:
             raise DfidConfigError(f"threshold_on must be one of {sorted(THRESHOLD_ON)}, got {self.threshold_on!r}",
                                   field="threshold_on")
