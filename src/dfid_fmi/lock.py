@@ -131,6 +131,11 @@ def _open_locked(path: Path, shared: bool):
             fcntl.flock(fd, mode | fcntl.LOCK_NB)
         except BlockingIOError:
             info = _read_info(fd)
+            for _ in range(40):                 # a writer that has just locked writes its record next: wait for it
+                if info or shared:
+                    break
+                time.sleep(0.05)
+                info = _read_info(fd)
             os.close(fd)
             raise FolderBusyError(_busy_message(path.parent, info, shared), path=path.parent) from None
         try:

@@ -229,11 +229,8 @@ def test_the_test_level_excitation_has_the_spectrum_and_level_of_the_needed_driv
     assert 1 / (1.5 * LEVEL_MATCH) < ratio < 1.5 * LEVEL_MATCH, ratio
     played = [d for d in rig.drives if np.any(d)]
     assert not any(np.array_equal(a, b) for i, a in enumerate(played) for b in played[i + 1:])   # none twice
-    n_fit, n_val = model.info["auto"].get("records", [model.data[0].shape[0], 0])
-    main = next(i for i, d in enumerate(played) if np.array_equal(d, model.data[0][:n_fit]))
-    assert main == len(played) - 1 and played[main - 1].shape[0] < n_fit / 2   # the validation record came first
-    if n_val:                               # rated on it, then fitted on it too: the record holds both, in order
-        assert np.array_equal(model.data[0][n_fit:], played[main - 1])
+    main = next(i for i, d in enumerate(played) if np.array_equal(d, model.data[0]))
+    assert main == len(played) - 1 and played[main - 1].shape[0] < u.size / 2   # the validation record came first
     assert rig.samples * h <= model.info["auto"]["budget_s"] + 1e-9
 
 

@@ -503,25 +503,6 @@ class _Replay:
         return self.rig.play(drive, *args, **kwargs)
 
 
-class _Prefixed:
-    """A rig proxy that answers a drive beginning with a record already played (which ends in a silent tail as
-    long as the plant's memory, so what follows starts from rest) with that record's response followed by the
-    response to the rest of the drive, played alone: one least-squares record from two plays."""
-
-    def __init__(self, rig, drive, response):
-        self.rig, self._drive, self._response = rig, drive, response
-
-    def __getattr__(self, name):
-        return getattr(self.rig, name)
-
-    def play(self, drive, *args, **kwargs):
-        n = self._drive.shape[0]
-        if not args and not kwargs and np.ndim(drive) == 2 and np.shape(drive)[0] > n \
-                and np.array_equal(drive[:n], self._drive):
-            return np.vstack([self._response, self.rig.play(np.ascontiguousarray(drive[n:]))])
-        return self.rig.play(drive, *args, **kwargs)
-
-
 #: an excitation level outside [LEVEL_RANGE[0], LEVEL_RANGE[1]] × the input's scale is refused
 LEVEL_RANGE = (1e-12, 1e12)
 
@@ -658,7 +639,7 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
     rest = pulse.operating_point if pulse.info.get("at_rest") else None
     dev_t = target - (rest if rest is not None else rig.play(np.zeros((target.shape[0], m_n))))
     dev_t = dev_t - dev_t.mean(axis=0)
-    first, kept = None, None         # a given pilot that drove an input beyond the test's level: (its rms, the need)
+    first = None                     # a given pilot that drove an input beyond the test's level: (its rms, the need)
     if pilot is not None:
         given_rms = np.sqrt(np.mean(pilot[0] ** 2, axis=0))
         at_rest0 = np.reshape(rest if rest is not None else rig.play(np.zeros_like(pilot[0]))[0], (1, -1))
@@ -667,36 +648,32 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
             first, pilot = (given_rms, need0, shapes0), None
     # the validation (a quarter of the excitation) and the pilot (a quarter; an eighth when it is the second)
     share = 1.25 + (0.25 if pilot is None and first is None else SECOND_PILOT if first is not None else 0.0)
-    tails = 1 if first is None else 2               # the excitation's silent tail (and the second pilot's)
     fixed = duration_s is not None
     if not fixed:                    # excitation + its silent tail + pilot (1/4) + validation (1/4), these two untailed
         q_fit = q
         for _ in range(3):           # the tail is rig time too: shorter taps leave more excitation
-            duration_s = max(10.0, (budget_s - probe_s - tails * q_fit * h) / share)
+            duration_s = max(10.0, (budget_s - probe_s - q_fit * h) / share)
             q_fit = min(q, _cap(duration_s, h, m_n))
     q = _capped(q, _cap(duration_s, h, m_n), duration_s, h,
                 rational=_long(n_taps, q_memory, _cap(duration_s, h, m_n), cut, target))
     if not fixed:                    # the taps settled: the excitation takes what they leave
-        duration_s = max(10.0, (budget_s - probe_s - tails * q * h) / share - 2 * h)   # less the records' rounding
+        duration_s = max(10.0, (budget_s - probe_s - q * h) / share - 2 * h)   # less the records' rounding
     if first is not None:            # a second pilot, shaped like the first's estimate of the drive, at that level
         if progress:
             text = ", ".join(f"{r / n:.2g} x on {name}" for r, n, name in zip(first[0], first[1], rig.inputs))
             print(f"identify: the white pilot drove the rig {text} the drive it estimates the target needs: a second "
                   f"pilot ({duration_s * SECOND_PILOT:.3g} s) at that level and spectrum estimates it again", file=sys.stderr,
                   flush=True)
-        pilot = _limited(_shaped_mimo(first[2], first[1], band, duration_s * SECOND_PILOT, h, q, seed + 3), limits, rig)
+        pilot = _limited(_shaped_mimo(first[2], first[1], band, duration_s * SECOND_PILOT, h, 0, seed + 3), limits, rig)
         pilot = (pilot, rig.play(pilot))
     pilot, response = pilot or _pilot(rig, PILOT_LEVEL * np.atleast_1d(rms), band, duration_s / 4, q, seed + 2, limits)
     on = pilot.shape[0]
     at_rest = np.broadcast_to(rest, response.shape) if rest is not None else rig.play(np.zeros_like(pilot))
     shapes, d_rms = _mimo_drive_shape(pilot[:on], response[:on] - at_rest[:on], dev_t, h, band)
-    if first is not None and np.max(np.sqrt(np.mean(pilot ** 2, axis=0)) / d_rms) <= LEVEL_MATCH:
-        kept = (pilot, response)     # the second pilot played at the test's level: it joins the fit
     if progress:
         text = ", ".join(f"{r:.4g} {n}" for r, n in zip(d_rms, rig.inputs))
         which = (f"the white pilot ({pilot.shape[0] * h:.3g} s at {PILOT_LEVEL:g} x the white level)" if first is None
-                 else f"the second pilot ({pilot.shape[0] * h:.3g} s, "
-                      + ("at the test's level: kept for the fit)" if kept else "still above the test's level)"))
+                 else f"the second pilot ({pilot.shape[0] * h:.3g} s)")
         print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps; {which} "
               f"estimates the drive the target needs: rms {text}; identifying with "
               f"{duration_s:.3g} s of noise of that spectrum and level (and {duration_s / 4:.3g} s to validate)",
@@ -718,9 +695,8 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
                   file=sys.stderr, flush=True)
         u = _limited(_shaped_mimo(shapes, d_rms * level * scale, band, duration_s, h, q, seed), limits, rig)
         try:
-            host = rig if kept is None else _Prefixed(rig, *kept)
-            model = identify(_Replay(host, fresh, fresh_y), method, excitation=u if kept is None else
-                             np.vstack([kept[0], u]), fresh_excitation=fresh, n_taps=q, progress=progress, rest=rest)
+            model = identify(_Replay(rig, fresh, fresh_y), method, excitation=u, fresh_excitation=fresh, n_taps=q,
+                             progress=progress, rest=rest)
         except ExcitationError as exc:
             last, level = exc, level * 0.5
             if progress:
@@ -737,28 +713,8 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
         if _long(n_taps, q_memory, q, cut, target):
             return _rational_instead(model, (fresh, fresh_y), pulse, target.shape[0], memory,
                                      progress)
-        if scale == 1.0 and rest is not None:   # rated: the validation record, at the same level, joins the fit
-            model = _refit_with(model, rig, fresh, fresh_y, method, q, rest, progress)
         return model
     raise last
-
-
-def _refit_with(model, rig, fresh, fresh_y, method, q, rest, progress):
-    """The model fitted again on its record followed by the validation record (which starts from rest: the
-    record ends in a silent tail of ``q`` samples), played at the same level and spectrum; nothing is played
-    again. Its quality on fresh data stays the one measured before (the validation record is no longer fresh)."""
-    u0, y0 = model.data
-    both = identify(_Prefixed(_Replay(rig, fresh, fresh_y), u0, y0), method, excitation=np.vstack([u0, fresh]),
-                    n_taps=q, progress=False, rest=rest)
-    both.quality["fresh"] = model.quality["fresh"]
-    both.info.update({k: v for k, v in model.info.items() if k not in both.info})
-    both.info["fresh_per_output_db"] = model.info.get("fresh_per_output_db")
-    both.info["auto"] = dict(model.info["auto"], refit_with_validation=True,
-                             records=[int(u0.shape[0]), int(fresh.shape[0])])   # rows of model.data: fit, validation
-    if progress:
-        print(f"identify: the validation record joins the fit ({fresh.shape[0] * rig.step_size:.3g} s more at the "
-              f"test's level); the quality above is the one measured on it before", file=sys.stderr, flush=True)
-    return both
 
 
 def _cap(seconds: float, h: float, m_n: int) -> int:
