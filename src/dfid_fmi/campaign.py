@@ -122,6 +122,8 @@ class Campaign:
     identification: dict
     methods: dict
     cases: list = field(default_factory=list)
+    #: neither [grid] nor [[cases]] in the file: every plant x target x method runs (said when it starts)
+    implicit_grid: bool = False
 
 
 class _Checker:
@@ -255,6 +257,9 @@ def _case_list(ck, data, plants, targets, methods) -> list:
     cases = []
     grid = data.get("grid")
     explicit = data.get("cases", [])
+    if grid is None and "cases" in data and isinstance(explicit, list) and not explicit:
+        ck.fail(("cases",), "is an empty list, so the campaign has no case: add [[cases]] tables, or remove "
+                            "'cases' to run the grid of every plant x target x method")
     if grid is None and not explicit:
         grid = {}
     if grid is not None:
@@ -321,7 +326,8 @@ def load_campaign(path: str | os.PathLike) -> Campaign:
         spec = _case_spec(ck, p, t, m, settings, plants, targets, methods)
         specs.append(CaseSpec(index=idx, name=name, plant=p, target=t, method=m, spec=spec))
     return Campaign(path=path, name=settings["name"], settings=settings, plants=plants, targets=targets,
-                    identification=ident, methods=methods, cases=specs)
+                    identification=ident, methods=methods, cases=specs,
+                    implicit_grid="grid" not in data and "cases" not in data)
 
 
 # --------------------------------------------------------------------------- resolution and keys
@@ -589,6 +595,8 @@ def run_campaign(path, out_dir, *, workers: int | None = None, scheduler: str | 
     (out / "campaign.toml").write_text(campaign.path.read_text())
     todo = _todo(campaign, out, retry_failed)
     total = len(campaign.cases)
+    if campaign.implicit_grid:
+        _say(progress, campaign, f"no [grid] or [[cases]] in {campaign.path.name}: every plant x target x method runs")
     _say(progress, campaign, f"{total} case(s): {total - len(todo)} already finished, {len(todo)} to run")
     if not todo:
         return _write_results(campaign, out)

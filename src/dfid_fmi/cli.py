@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import warnings
 
 from .errors import DfidConfigError, DfidError, DfidInterrupted
 from .files import hold_interrupt, interrupt_held, raise_held_interrupt
@@ -112,13 +113,15 @@ def _cmd_identify(args) -> int:
                 "epochs": "--epochs", "mu_n": "--mu", "nperseg": "--nperseg", "seed": "--seed"}.get(exc.field, exc.field)
         raise DfidConfigError(f"{flag} {str(exc).split(': ', 1)[-1]}", field=flag) from None
     with open_rig(_plant_spec(args)) as rig:
+        drive = None
+        if args.drive:   # read (and checked) before the identification is played
+            _, drive, _ = read_timeseries_csv(args.drive, channels=rig.inputs, step_size=rig.step_size)
         with warnings.catch_warnings():
             warnings.simplefilter("always")
             model = identify(rig, args.method, band_hz=band,
                              rms=args.rms, duration_s=args.duration, seed=args.seed, n_taps=args.taps,
                              epochs=args.epochs, mu_n=args.mu, nperseg=args.nperseg, progress=True)
-        if args.drive:
-            _, drive, _ = read_timeseries_csv(args.drive, channels=rig.inputs, step_size=rig.step_size)
+        if drive is not None:
             model.quality["drive"] = model_quality(model, rig, drive)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -312,8 +315,15 @@ def _cmd_iterate(args) -> int:
 
 
 def _cmd_convert(args) -> int:
-    from .io import read_timeseries, write_timeseries
+    from pathlib import Path
 
+    from .io import read_timeseries, write_timeseries
+    from .rpc import RPC_SUFFIXES
+
+    known = (".csv",) + RPC_SUFFIXES
+    if Path(args.output).suffix.lower() not in known:
+        raise DfidConfigError(f"{args.output}: unknown suffix {Path(args.output).suffix or '(none)'!r}; "
+                              f"the output's suffix picks its format: {', '.join(known)}", field="output")
     t, data, names = read_timeseries(args.input)
     path = write_timeseries(args.output, t, data, names, datatype="int16" if args.int16 else "float")
     print(f"{args.input} -> {path}: {len(names)} channel(s) {list(names)}, {len(t)} samples, step "
@@ -561,8 +571,16 @@ def _add_iterate_parser(sub):
     r.set_defaults(func=_cmd_iterate)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage error as one line ``dfid: error: ...`` (exit 2) like every other error."""
+
+    def error(self, message):
+        sub = self.prog.partition(" ")[2]
+        self.exit(2, f"dfid: error: {sub + ': ' if sub else ''}{message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="dfid", description="Drive file identification for FMU test-rig plants.")
+    parser = _Parser(prog="dfid", description="Drive file identification for FMU test-rig plants.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     _add_fmu_parser(sub)
@@ -596,6 +614,8 @@ def main(argv=None) -> int:
     a bug keeps its traceback."""
     parser = build_parser()
     args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    saved = warnings.showwarning
+    warnings.showwarning = _show_warning
     try:
         return int(args.func(args) or 0)
     except DfidInterrupted as exc:
@@ -607,6 +627,20 @@ def main(argv=None) -> int:
     except DfidError as exc:
         print(f"dfid: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        warnings.showwarning = saved
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """A dfid-fmi warning as one line ``dfid: warning: ...`` (no source line); any other the default way."""
+    from .errors import DfidWarning
+
+    if not issubclass(category, DfidWarning):
+        return _DEFAULT_SHOWWARNING(message, category, filename, lineno, file, line)
+    print(f"dfid: warning: {' '.join(str(message).split())}", file=sys.stderr if file is None else file, flush=True)
+
+
+_DEFAULT_SHOWWARNING = warnings.showwarning
 
 
 #: functions that run as finalizers (garbage collection): a KeyboardInterrupt raised inside one is not

@@ -29,8 +29,10 @@ __all__ = [
     "CompilerNotFoundError",
     "WorkerCrashed",
     "RemoteError",
+    "DfidWarning",
     "CoherenceWarning",
     "StepSizeWarning",
+    "TargetTimeWarning",
 ]
 
 
@@ -213,10 +215,20 @@ class RemoteError(DfidError, RuntimeError):
     """A campaign task raised in its worker; the message carries the worker's traceback."""
 
 
-class CoherenceWarning(UserWarning):
+class DfidWarning(UserWarning):
+    """Base class of every warning issued on purpose by dfid-fmi (the ``dfid`` command prints one as
+    one line, ``dfid: warning: ...``, without the source line Python's default format adds)."""
+
+
+class CoherenceWarning(DfidWarning):
     """An FRF estimate has low coherence inside the excited band (the frequencies are named)."""
 
 
-class StepSizeWarning(UserWarning):
+class StepSizeWarning(DfidWarning):
     """The step size disagrees with what the FMU declares (its default step, its fixed internal
     step, or that it cannot handle another communication step); the message names both."""
+
+
+class TargetTimeWarning(DfidWarning):
+    """A target's time column does not start at 0: the run plays its first row at t = 0, and every
+    file the run writes (``target.csv``, drives, responses) starts at 0."""

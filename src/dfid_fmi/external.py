@@ -67,7 +67,7 @@ def iterate_init(target, model, out_dir, *, law="adaptive-frf", law_options=None
         What :func:`iterate_status` returns.
     """
     from .identify import LinearModel
-    from .io import DRIVE_FORMATS, read_timeseries
+    from .io import DRIVE_FORMATS, read_timeseries, warn_time_origin
     from .iterate.limits import ResponseLimits
     from .iterate.stopping import StopRule
     from .spec import LawSpec, check_target
@@ -79,6 +79,7 @@ def iterate_init(target, model, out_dir, *, law="adaptive-frf", law_options=None
         if not Path(path).is_file():
             raise DfidConfigError(f"{what} file not found: {path}", field=what)
     t, d, names = read_timeseries(target)
+    warn_time_origin(target, t)
     m = LinearModel.load(model)
     if tuple(m.outputs) != tuple(names):
         raise DfidConfigError(f"the model {model} maps to outputs {list(m.outputs)} but the target {target} has "

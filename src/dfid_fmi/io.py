@@ -14,7 +14,7 @@ from .rpc import RPC_SUFFIXES, read_rpc, write_rpc
 #: drive file formats a run writes: CSV always, plus RPC III ``drive.drv`` as 32-bit float or 16-bit integer
 DRIVE_FORMATS = ("csv", "drv", "drv-int16")
 
-__all__ = ["DRIVE_FORMATS", "TimeSeriesError", "read_timeseries_csv", "write_timeseries_csv", "read_timeseries", "write_timeseries",
+__all__ = ["DRIVE_FORMATS", "TimeSeriesError", "warn_time_origin", "read_timeseries_csv", "write_timeseries_csv", "read_timeseries", "write_timeseries",
            "read_response"]
 
 
@@ -48,13 +48,17 @@ def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None 
 
     path = Path(path)
     if not path.is_file():
-        raise TimeSeriesError(f"time-history file not found: {path}")
+        raise TimeSeriesError(f"time-history file not found: {path}"
+                              + (" (it is a folder)" if path.is_dir() else ""))
+    layout = _layout_problem(path)
+    if layout:
+        raise TimeSeriesError(f"{path}: {layout}")
     try:
         df = pd.read_csv(path)
     except pd.errors.EmptyDataError:
         raise TimeSeriesError(f"{path} is empty") from None
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
-        raise TimeSeriesError(f"{path} is not a readable CSV file: {exc}") from None
+        raise TimeSeriesError(f"{path} is not a readable CSV file: {' '.join(str(exc).split())}") from None
     cols = [str(c).strip() for c in df.columns]
     df.columns = cols
     if not cols or cols[0].lower() != "time":
@@ -91,6 +95,53 @@ def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None 
     if step_size is not None and abs(h - step_size) > rtol * step_size:
         raise TimeSeriesError(f"{path} has a time step of {h:g} s but the rig's step is {step_size:g} s")
     return t, data, names
+
+
+#: what dfid reads: fields separated by ",", "." as the decimal point
+_CSV_DIALECT = "dfid reads CSV with ',' between fields and '.' as the decimal point"
+
+
+def _layout_problem(path: Path) -> str | None:
+    """Why the file is not the CSV layout dfid reads, from its first two lines (None when it looks right).
+
+    A spreadsheet in a locale with a decimal comma saves ``time;y`` / ``0,001;-0,05``: read as
+    comma-separated, such rows would split into more fields than the header names, and pandas would
+    silently take the extra ones as an index. Said here in one line instead.
+    """
+    try:
+        with open(path, "rb") as f:
+            lines = [f.readline(65536).decode("utf-8", "replace").strip("\r\n\ufeff") for _ in range(2)]
+    except OSError:
+        return None
+    header, first = lines
+    if "," not in header:
+        for sep, name in ((";", "semicolons"), ("\t", "tabs")):
+            if sep in header:
+                decimal = " and ',' decimals" if "," in first else ""
+                return (f"the header {header[:60]!r} is separated by {name}{decimal}; {_CSV_DIALECT} "
+                        "(save it as CSV with ',' separators, or convert it)")
+        return None
+    if first and first.count(",") > header.count(","):
+        return (f"the first data row has {first.count(',') + 1} fields but the header {header[:60]!r} names "
+                f"{header.count(',') + 1}: a ',' decimal point? {_CSV_DIALECT}")
+    return None
+
+
+def warn_time_origin(path, t) -> None:
+    """Say (:class:`~dfid_fmi.errors.TargetTimeWarning`) when a target's time does not start at 0.
+
+    A run and an external iteration play row 0 of the target at t = 0 and write every file from
+    t = 0, so the offset is dropped; the warning makes that visible instead of silent.
+    """
+    import warnings
+
+    from .errors import TargetTimeWarning
+
+    t0 = float(t[0]) if len(t) else 0.0
+    step = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    if abs(t0) > 1e-6 * abs(step):
+        warnings.warn(f"{path}: the time column starts at {t0:g} s, not 0: the run plays its first row at t = 0 "
+                      "and writes every file from t = 0", TargetTimeWarning, stacklevel=2)
 
 
 def write_timeseries_csv(path: str | os.PathLike, time, data, names: Sequence[str]) -> Path:

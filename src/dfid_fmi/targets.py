@@ -79,9 +79,10 @@ def load_target_csv(path, channels, step_size=None, resample: bool = False):
     -------
     time : ndarray (K,), data : ndarray (K, P)
     """
-    from .io import TimeSeriesError, read_timeseries
+    from .io import TimeSeriesError, read_timeseries, warn_time_origin
 
     t, data, _ = read_timeseries(path, channels=channels, step_size=None if resample else step_size)
+    warn_time_origin(path, t)
     if resample and step_size is not None:
         h = float(np.median(np.diff(t)))
         if abs(h - step_size) > 1e-9 * step_size:

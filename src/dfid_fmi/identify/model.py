@@ -246,6 +246,8 @@ class LinearModel:
     @classmethod
     def load(cls, path: str | os.PathLike) -> "LinearModel":
         """Read a model written by :meth:`save`."""
+        import zipfile
+
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"model file not found: {path}")
@@ -253,8 +255,10 @@ class LinearModel:
             with np.load(path, allow_pickle=False) as z:
                 meta = json.loads(str(z["meta"]))
                 arrays = {k: z[k] for k in z.files if k != "meta"}
-        except (OSError, ValueError, KeyError) as exc:
-            raise DfidConfigError(f"{path} is not a dfid-fmi model file: {exc}", field="path") from None
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+            raise DfidConfigError(f"{path} is not a saved model (a .npz written by dfid identify --out)"
+                                  + (f": {exc}" if path.suffix.lower() == ".npz" and "pickle" not in str(exc) else ""),
+                                  field="path") from None
         if meta.get("format") != "dfid-fmi LinearModel 1":
             raise DfidConfigError(f"{path} is not a dfid-fmi model file (format {meta.get('format')!r})",
                                   field="path")
