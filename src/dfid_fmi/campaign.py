@@ -236,6 +236,13 @@ def _targets(ck, data: dict, base: Path) -> dict:
         if ("preset" in t) == ("file" in t):
             ck.fail(keys, "give exactly one of 'preset' or 'file' (CSV or RPC III)")
         targets[name] = _build(ck, keys, TargetSpec, rename=rename, base_dir=str(base), **t)
+        if targets[name].file is not None:   # its contents too, before any case is identified or run
+            from .io import read_timeseries
+
+            try:
+                read_timeseries(targets[name].file)
+            except DfidError as exc:
+                ck.fail(keys + (rename and "csv" or "file",), str(exc))
     return targets
 
 
@@ -304,7 +311,10 @@ def load_campaign(path: str | os.PathLike) -> Campaign:
     path = Path(path).resolve()
     if not path.is_file():
         raise CampaignError(f"campaign file not found: {path}")
-    text = path.read_text()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise CampaignError(f"{path}: not valid TOML (not UTF-8 text: {exc.reason} at byte {exc.start})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -544,7 +554,7 @@ class _Progress:
              f"{self.done}/{self.total} done, {min(running, self.n_workers)} running, {self.failed} failed, "
              f"ETA {eta:.0f} s | {case.name}: {summary['status']}"
              + (f" in {it} iteration(s)" if it is not None else "")
-             + (f" ({summary['error'][:200]})" if summary.get("error") else ""))
+             + (f" ({(summary['error'].strip().splitlines() or [''])[0][:200]})" if summary.get("error") else ""))
 
 
 def _run_cases(executor, campaign, todo, out, paths, model_errors, counter, threads=None) -> None:
@@ -587,6 +597,8 @@ def run_campaign(path, out_dir, *, workers: int | None = None, scheduler: str | 
     progress : bool
         Campaign progress on stderr: cases done / total, running, failed (with the reason), ETA.
     """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise CampaignError(f"workers must be a whole number >= 1, got {workers!r}")
     campaign = path if isinstance(path, Campaign) else load_campaign(path)
     _resolve(campaign)
     out = Path(out_dir)

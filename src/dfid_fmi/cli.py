@@ -358,6 +358,8 @@ def _cmd_target(args) -> int:
 def _cmd_campaign(args) -> int:
     from .campaign import run_campaign
 
+    if args.workers is not None and args.workers < 1:
+        raise DfidConfigError(f"--workers must be >= 1, got {args.workers}", field="--workers")
     df = run_campaign(args.file, args.out, workers=args.workers, scheduler=args.scheduler,
                       retry_failed=args.retry_failed, progress=True)
     from .report import markdown_table

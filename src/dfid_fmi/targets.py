@@ -21,6 +21,8 @@ def _grid(duration_s: float, step_size_s: float, corner_hz: float, corner_name: 
     if not (step_size_s > 0 and np.isfinite(step_size_s)):
         raise DfidConfigError(f"step_size_s must be a positive number of seconds, got {step_size_s}",
                               field="step_size_s")
+    if not np.isfinite(duration_s):
+        raise DfidConfigError(f"duration_s must be a finite number of seconds, got {duration_s}", field="duration_s")
     n = int(round(duration_s / step_size_s))
     if n < 16:
         raise DfidConfigError(f"duration_s = {duration_s} gives only {n} samples", field="duration_s")

@@ -126,7 +126,8 @@ def _identify_from_record(rig, method, u, info, *, n_taps, epochs, mu_n, nperseg
     """Play ``u``, fit the taps by ``method`` and rate the model (also on the ``fresh`` drive, if any)."""
     _check_n_taps(n_taps, u.shape[0])
     if progress:
-        print(f"identify: playing {u.shape[0]} samples of excitation (rms {info['rms']})",
+        rms_text = ", ".join(f"{r:.4g}" for r in np.atleast_1d(np.asarray(info["rms"], dtype=np.float64)))
+        print(f"identify: playing {u.shape[0]} samples of excitation (rms {rms_text})",
               file=sys.stderr, flush=True)
     known = None if rest is None else np.broadcast_to(np.asarray(rest, dtype=np.float64), (u.shape[0], len(rig.outputs)))
     y, baseline = _play_excitation(rig, u, info["rms"], known)

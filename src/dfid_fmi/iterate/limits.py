@@ -166,6 +166,9 @@ class ResponseLimits:
     def __post_init__(self):
         from ..errors import DfidConfigError
 
+        if self.bounds is not None and not isinstance(self.bounds, dict):
+            raise DfidConfigError(f"abort limits must be a table {{output = limit or [low, high]}}, got "
+                                  f"{self.bounds!r}", field="abort_response")
         clean = {}
         for name, value in dict(self.bounds or {}).items():
             try:
