@@ -156,6 +156,7 @@ def _write_fixtures(f: Path) -> None:
     _csv(f / "resp_short.csv", "time,y", zip(t[:100], y[:100]))
     _csv(f / "resp_z.csv", "time,z", zip(t, y))
     _csv(f / "resp_step2.csv", "time,y", zip(2 * t, y))
+    _csv(f / "resp_half.csv", "time,y", zip(t, -0.05 + 0.5 * (y + 0.05)))
     # a folder that is no run
     (f / "notarun").mkdir()
     (f / "notarun" / "summary.json").write_text("{ not json")
@@ -177,12 +178,12 @@ PLAY_HANGS = _PY + " 'import time; time.sleep(30)' {drive} {response}"
 
 
 def _one_test_played(d: Path) -> None:
-    """./it: the initialized iteration with its first test recorded (the response: the target itself)."""
+    """./it: the initialized iteration with its first test recorded (a response at half the target's motion)."""
     from dfid_fmi.external import iterate_next
 
     fixtures = d.parent.parent / "F"
     shutil.copytree(fixtures / "iter", d / "it")
-    iterate_next(d / "it", fixtures / "t.csv")
+    iterate_next(d / "it", fixtures / "resp_half.csv")
 
 
 def _with(base, flag, *values):
@@ -316,7 +317,8 @@ CASES = [
                    ("wrong-channel", "resp_z.csv"), ("step", "resp_step2.csv"), ("empty", "empty.csv"),
                    ("dir", "adir"), ("semi", "semi.csv"), ("binary", "binary.csv"),
                    ("rsp-garbage", "garbage.rsp"))],
-    _case("next-response-identical", ["iterate", "next", "it", "--response", f"{F}/t.csv"], setup=_one_test_played,
+    _case("next-response-identical", ["iterate", "next", "it", "--response", f"{F}/resp_half.csv"],
+          setup=_one_test_played,
           xfail=LOCK),
     _case("status-missing", ["iterate", "status", "nothere"]),
     _case("status-empty", ["iterate", "status", "empty"], setup=lambda d: (d / "empty").mkdir()),
@@ -510,7 +512,7 @@ def test_fixtures_untouched(battery):
 
 
 #: cases also run as plain ``python -m dfid_fmi.cli`` subprocesses: the forked runner gives the same result
-_PLAIN = ["run-target-nan", "convert-unknown-suffix", "campaign-cases_empty", "identify-rms-zero", "run-model-csv",
+_PLAIN = ["run-target-nan", "convert-unknown-suffix", "campaign-cases_empty", "identify-rms-zero", "run-model-missing",
           "fmu-info-nofmu"]
 
 

@@ -145,7 +145,11 @@ class _Checker:
             self.fail(keys, "must be a table")
         for k in data:
             if k not in allowed:
-                self.fail(keys + (k,), f"unknown key; allowed: {sorted(allowed)}")
+                import difflib
+
+                near = difflib.get_close_matches(str(k), sorted(allowed), n=3)
+                self.fail(keys + (k,), f"unknown key; did you mean {' or '.join(map(repr, near))}?" if near
+                          else f"unknown key; allowed: {', '.join(sorted(allowed))}")
         for k in required:
             if k not in data:
                 self.fail(keys, f"missing required key {k!r}")

@@ -112,7 +112,11 @@ def _cmd_identify(args) -> int:
         flag = {"rms": "--rms", "band_hz": "--band", "duration_s": "--duration", "n_taps": "--taps",
                 "epochs": "--epochs", "mu_n": "--mu", "nperseg": "--nperseg", "seed": "--seed"}.get(exc.field, exc.field)
         raise DfidConfigError(f"{flag} {str(exc).split(': ', 1)[-1]}", field=flag) from None
-    with open_rig(_plant_spec(args)) as rig:
+    plant = _plant_spec(args)
+    with open_rig(plant) as rig:
+        if not args.output:
+            print(f"identify: fitting every output of the FMU, {list(rig.outputs)} (--output NAME, repeatable, "
+                  "fits only those: a run uses its target's columns)", file=sys.stderr, flush=True)
         drive = None
         if args.drive:   # read (and checked) before the identification is played
             _, drive, _ = read_timeseries_csv(args.drive, channels=rig.inputs, step_size=rig.step_size)
@@ -125,13 +129,16 @@ def _cmd_identify(args) -> int:
             model.quality["drive"] = model_quality(model, rig, drive)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    model.info["fmu"] = str(Path(plant.path).resolve())   # lets dfid run point at this model (_model_hint)
     model.save(out)
     _print_model(model, out, args.drive)
     fresh = model.quality.get("fresh")
     if fresh is not None and fresh > -10.0:
-        print(f"dfid: warning: the model predicts fresh data to only {fresh:.1f} dB NEE: the rig is far from linear at "
-              f"--rms {args.rms:g} (or the excitation misses it); try a level near the drive's, or let dfid run "
-              "identify from the target", file=sys.stderr)
+        from ._progress import say
+
+        say(f"dfid: warning: the model predicts fresh data to only {fresh:.1f} dB NEE: the rig is far from linear at "
+            f"--rms {args.rms:g} (or the excitation misses it); try a level near the drive's, or let dfid run "
+            "identify from the target")
     if args.plot:
         import matplotlib
 
@@ -261,6 +268,7 @@ def _cmd_run(args) -> int:
         if args.out is None:
             raise DfidConfigError("--out is required (or --resume DIR)", field="--out")
         spec, out = _run_spec(args), args.out
+        _model_hint(spec)
     outcome = execute(spec, out, progress=True, resume=bool(args.resume), overwrite=args.overwrite)
     s = outcome.summary
     goal = (f"the acceptance rule{' and ' + format(s['threshold_db'], 'g') + ' dB' if spec.stop.accept_mode == 'and' else ''}"
@@ -278,6 +286,34 @@ def _cmd_run(args) -> int:
         print(f"dfid: {s['error']}", file=sys.stderr)
     print(f"wrote {', '.join(str(out) + '/' + n for n in ('log.csv', 'drive.csv', 'response.csv', 'summary.json'))}")
     return 1 if s["status"].startswith("aborted") else 0
+
+
+def _model_hint(spec) -> None:
+    """Without --model: name a model that ``dfid identify`` wrote for this FMU, inputs, outputs and step
+    in the working folder, which --model would use instead of identifying again."""
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    if spec.model is not None:
+        return
+    fmu = str(Path(spec.plant.path).resolve())
+    for path in sorted(Path.cwd().glob("*.npz"))[:50]:
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+        except Exception:  # noqa: BLE001 - any other .npz is not a hint
+            continue
+        info = meta.get("info") or {}
+        if info.get("fmu") != fmu or (spec.plant.inputs and list(spec.plant.inputs) != meta.get("inputs")) \
+                or (spec.plant.outputs and list(spec.plant.outputs) != meta.get("outputs")) \
+                or (spec.plant.step_size and abs(spec.plant.step_size - meta.get("step_size", 0)) > 1e-12):
+            continue
+        print(f"dfid: hint: {path.name} is a model of this FMU from dfid identify ({meta.get('inputs')} -> "
+              f"{meta.get('outputs')}); --model {path.name} uses it instead of identifying again",
+              file=sys.stderr, flush=True)
+        return
 
 
 def _print_status(status) -> None:
@@ -637,12 +673,13 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     """A dfid-fmi warning as one line ``dfid: warning: ...`` (no source line); any other the default way."""
     from .errors import DfidWarning
 
-    if not issubclass(category, DfidWarning):
-        return _DEFAULT_SHOWWARNING(message, category, filename, lineno, file, line)
-    print(f"dfid: warning: {' '.join(str(message).split())}", file=sys.stderr if file is None else file, flush=True)
+    if not issubclass(category, DfidWarning):   # what Python's own showwarning writes
+        (sys.stderr if file is None else file).write(warnings.formatwarning(message, category, filename, lineno, line))
+        return
+    from ._progress import say
 
+    say(f"dfid: warning: {message}", file=sys.stderr if file is None else file)
 
-_DEFAULT_SHOWWARNING = warnings.showwarning
 
 
 #: functions that run as finalizers (garbage collection): a KeyboardInterrupt raised inside one is not

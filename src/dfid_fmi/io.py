@@ -57,7 +57,10 @@ def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None 
         df = pd.read_csv(path)
     except pd.errors.EmptyDataError:
         raise TimeSeriesError(f"{path} is empty") from None
-    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise TimeSeriesError(f"{path} is not UTF-8 text (byte {exc.object[exc.start:exc.start + 1].hex()} at "
+                              f"offset {exc.start}): save it as a UTF-8 CSV file") from None
+    except pd.errors.ParserError as exc:
         raise TimeSeriesError(f"{path} is not a readable CSV file: {' '.join(str(exc).split())}") from None
     cols = [str(c).strip() for c in df.columns]
     df.columns = cols
@@ -82,7 +85,7 @@ def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None 
         if bad.any():
             row = int(np.argmax(bad))
             raise TimeSeriesError(f"{path}: column {name!r} has {int(bad.sum())} NaN/inf value(s), the first at "
-                                  f"data row {row} (time {t[row] if j else 'n/a'})")
+                                  f"data row {row} (time {format(t[row], '.6g') if j else 'n/a'})")
     dt = np.diff(t)
     h = float(np.median(dt))
     if not h > 0:
@@ -114,6 +117,8 @@ def _layout_problem(path: Path) -> str | None:
     except OSError:
         return None
     header, first = lines
+    if any(not (c.isprintable() or c == "\t") for c in header + first):
+        return "holds binary data or control characters, not a CSV text file"
     if "," not in header:
         for sep, name in ((";", "semicolons"), ("\t", "tabs")):
             if sep in header:

@@ -78,7 +78,13 @@ def resolve_fmu(text, base_dir=None) -> Path:
         return p.resolve()
     if p.suffix == "" and text.lower() in BUNDLED_MODELS:
         return bundled_fmu(text.lower(), min(BUNDLED_MODELS[text.lower()]))     # FMI 2.0 where both exist
-    _fail("fmu", f"{text!r} is neither an FMU file ({p}) nor a bundled model name {sorted(BUNDLED_MODELS)}")
+    what = "a folder, not an FMU file" if p.is_dir() else "no such FMU file"
+    _fail("fmu", f"{p}: {what}, nor a bundled model name ({', '.join(n for n in _PUBLIC_MODELS if n in BUNDLED_MODELS)}"
+                 ", ...)")
+
+
+#: bundled models named in the message of an unknown --fmu (the others are test plants)
+_PUBLIC_MODELS = ("suspension", "halfcar", "fullcar")
 
 
 def _description(path: Path):
@@ -611,7 +617,11 @@ def execute(spec: RunSpec, out_dir, *, rig=None, model=None, target=None, law=No
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
         if rig is None:
-            rig = stack.enter_context(open_rig(spec.plant))
+            from ._progress import slow_step
+
+            with slow_step(f"run: opening {spec.plant.path.name} (and checking that it plays repeatably)",
+                           enabled=progress):
+                rig = stack.enter_context(open_rig(spec.plant))
         if target is None:
             target = load_target(spec.target, rig)
         check_target(target, rig.outputs, rig.step_size, where=spec.target.file or f"preset {spec.target.preset}")
@@ -633,6 +643,8 @@ def execute(spec: RunSpec, out_dir, *, rig=None, model=None, target=None, law=No
             model = _model_for(spec, rig, target, progress)
         model.save(out / "model.npz")
         law = law or spec.law.make(rig=rig, model=model)
+        if hasattr(law, "progress"):   # a law with slow offline steps says them (lure-model)
+            law.progress = progress
         play_rig = rig
         if done:
             drives, responses = folder.recorded(done)
@@ -744,17 +756,23 @@ def _model_for(spec, rig, target, progress):
 
     if spec.model is not None:
         return LinearModel.load(spec.model)
-    model = identify_model(spec.identification, rig, target, progress=progress, limits=spec.plant.drive_limits())
+    from ._progress import slow_step
+
+    with slow_step("identify: identifying the rig's linear model from the target (--model FILE skips it)",
+                   enabled=progress):
+        model = identify_model(spec.identification, rig, target, progress=progress, limits=spec.plant.drive_limits())
     fresh = model.quality.get("fresh")
     if progress and fresh is not None and fresh > -10.0:
-        print(f"identify: the linear model predicts fresh data to only {fresh:.1f} dB NEE (the plant is far from "
+        from ._progress import say
+
+        say(f"identify: the linear model predicts fresh data to only {fresh:.1f} dB NEE (the plant is far from "
               f"linear at this level, or the excitation does not reach it): the {spec.law.name} law will lean on "
               "the tests it plays" + (" (its secant update refines the model after every test)"
                                       if spec.law.name == "adaptive-frf" else
                                       " (it tries a Lur'e model of the nonlinearity first, and its secant stage "
                                       "refines the linear model after every test)" if spec.law.name == "lure-model"
                                       else "; adaptive-frf, which refines the model after every test, usually needs "
-                                      "fewer") + "; expect more tests than on a well-modelled plant", file=sys.stderr)
+                                      "fewer") + "; expect more tests than on a well-modelled plant")
     if progress:
         _say_rectifying(spec, model)
     return model
@@ -779,9 +797,11 @@ def _say_rectifying(spec, model) -> None:
     if spec.law.name == "lure-model":
         what = ("lure-model's Lur'e model makes such a mean from the motion, and it is used when it predicts the "
                 "identification record 10 dB better than the linear model; otherwise " + what)
-    print(f"identify: under the excitation the response's mean is off the linear model's prediction on {where}: "
-          f"the plant likely rectifies (an asymmetric damper, jacking) and makes part of its mean from the motion; "
-          f"{what}", file=sys.stderr)
+    from ._progress import say
+
+    say(f"identify: under the excitation the response's mean is off the linear model's prediction on {where}: "
+        f"the plant likely rectifies (an asymmetric damper, jacking) and makes part of its mean from the motion; "
+        f"{what}")
 
 
 #: the response of the test a lag is estimated from has at least this dynamic RMS re the target's

@@ -230,15 +230,20 @@ class LureModelIteration(UpdateLaw):
         elif self.model_ok:
             self.no_model_reason = None
 
+    #: progress lines on stderr for a slow Lur'e fit or offline solve (``dfid run`` sets it)
+    progress = False
+
     def _fit(self, records):
+        from .._progress import slow_step
         from ..identify.lure import fit_lure
 
         model = self.model
         if self.siso:
             records = [(u[:, 0], y[:, 0]) for u, y in records]
-        return fit_lure(records, model.n_taps, model.step_size, self.y0,
-                        g0=model.taps[:, 0, 0] if self.siso else model.taps,
-                        structure=self.structure if self.siso else "one-path", n_alt=self.n_alt)
+        with slow_step(f"lure-model: fitting the Lur'e model to {len(records)} record(s)", enabled=self.progress):
+            return fit_lure(records, model.n_taps, model.step_size, self.y0,
+                            g0=model.taps[:, 0, 0] if self.siso else model.taps,
+                            structure=self.structure if self.siso else "one-path", n_alt=self.n_alt)
 
     def _judge(self) -> bool:
         """Does the Lur'e model predict every record at least ``margin_db`` better than the linear model?"""
@@ -267,6 +272,13 @@ class LureModelIteration(UpdateLaw):
     def _solve(self, goal, u0):
         """Offline adaptive-frf iteration on the Lur'e model towards ``goal`` (K, P), from ``u0`` (K, M):
         (best drive, NEE)."""
+        from .._progress import slow_step
+
+        with slow_step(f"lure-model: solving for the next drive on the Lur'e model ({self.inner_iter} offline "
+                       "iterations at most)", enabled=self.progress):
+            return self._solve_offline(goal, u0)
+
+    def _solve_offline(self, goal, u0):
         law = AdaptiveInverseFRF()
         law.setup(self.model, goal, self.mask)
         u = u0.copy()
