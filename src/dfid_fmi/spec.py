@@ -78,9 +78,10 @@ def resolve_fmu(text, base_dir=None) -> Path:
         return p.resolve()
     if p.suffix == "" and text.lower() in BUNDLED_MODELS:
         return bundled_fmu(text.lower(), min(BUNDLED_MODELS[text.lower()]))     # FMI 2.0 where both exist
-    what = "a folder, not an FMU file" if p.is_dir() else "no such FMU file"
-    _fail("fmu", f"{p}: {what}, nor a bundled model name ({', '.join(n for n in _PUBLIC_MODELS if n in BUNDLED_MODELS)}"
-                 ", ...)")
+    where = f" ({p})" if str(p) != text else ""
+    names = ", ".join(n for n in _PUBLIC_MODELS if n in BUNDLED_MODELS)
+    _fail("fmu", f"{text!r}{where} is a folder, not an FMU file, nor a bundled model name ({names}, ...)" if p.is_dir()
+          else f"{text!r} is neither an FMU file{where} nor a bundled model name ({names}, ...)")
 
 
 #: bundled models named in the message of an unknown --fmu (the others are test plants)
