@@ -168,6 +168,10 @@ def _build(ck, keys: tuple, make, rename=None, **kwargs):
     (``rename`` maps a spec field back to the key the file used)."""
     try:
         return make(**kwargs)
+    except TypeError as exc:   # a value of the wrong TOML type (a list or table where a name belongs)
+        if "unhashable" not in str(exc) and "not iterable" not in str(exc) and "not supported" not in str(exc):
+            raise
+        ck.fail(keys, f"a value has the wrong type ({exc})")
     except DfidConfigError as exc:
         sub = tuple(exc.field.split(".")) if exc.field else ()
         if sub and rename and sub[0] in rename:

@@ -254,7 +254,7 @@ class TargetSpec:
             if not p.is_file():
                 _fail("file", f"target file not found: {p}")
             object.__setattr__(self, "file", str(p.resolve()))
-        elif self.preset not in PRESETS:
+        elif not isinstance(self.preset, str) or self.preset not in PRESETS:
             _fail("preset", f"unknown preset {self.preset!r}; presets: {sorted(PRESETS)}")
         if not isinstance(self.resample, bool):
             _fail("resample", f"must be true or false, got {self.resample!r}")

@@ -72,10 +72,10 @@ class StopRule:
     def __post_init__(self):
         set_ = object.__setattr__
         set_(self, "threshold_db", _number(self.threshold_db, "threshold_db", minus_inf=True))
-        if self.threshold_on not in THRESHOLD_ON:
+        if not isinstance(self.threshold_on, str) or self.threshold_on not in THRESHOLD_ON:
             raise DfidConfigError(f"threshold_on must be one of {sorted(THRESHOLD_ON)}, got {self.threshold_on!r}",
                                   field="threshold_on")
-        if self.rule not in STOP_RULES:
+        if not isinstance(self.rule, str) or self.rule not in STOP_RULES:
             raise DfidConfigError(f"stop_rule must be one of {list(STOP_RULES)}, got {self.rule!r}", field="stop_rule")
         if _number(self.max_iter, "max_iter", integer=True) < 0:
             raise DfidConfigError(f"max_iter must be >= 0, got {self.max_iter!r}", field="max_iter")
