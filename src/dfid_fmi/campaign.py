@@ -126,6 +126,8 @@ class Campaign:
     identification: dict
     methods: dict
     cases: list = field(default_factory=list)
+    #: neither [grid] nor [[cases]] in the file: every plant x target x method runs (said when it starts)
+    implicit_grid: bool = False
 
 
 class _Checker:
@@ -147,7 +149,11 @@ class _Checker:
             self.fail(keys, "must be a table")
         for k in data:
             if k not in allowed:
-                self.fail(keys + (k,), f"unknown key; allowed: {sorted(allowed)}")
+                import difflib
+
+                near = difflib.get_close_matches(str(k), sorted(allowed), n=3)
+                self.fail(keys + (k,), f"unknown key; did you mean {' or '.join(map(repr, near))}?" if near
+                          else f"unknown key; allowed: {', '.join(sorted(allowed))}")
         for k in required:
             if k not in data:
                 self.fail(keys, f"missing required key {k!r}")
@@ -166,6 +172,10 @@ def _build(ck, keys: tuple, make, rename=None, **kwargs):
     (``rename`` maps a spec field back to the key the file used)."""
     try:
         return make(**kwargs)
+    except TypeError as exc:   # a value of the wrong TOML type (a list or table where a name belongs)
+        if "unhashable" not in str(exc) and "not iterable" not in str(exc) and "not supported" not in str(exc):
+            raise
+        ck.fail(keys, f"a value has the wrong type ({exc})")
     except DfidConfigError as exc:
         sub = tuple(exc.field.split(".")) if exc.field else ()
         if sub and rename and sub[0] in rename:
@@ -241,6 +251,13 @@ def _targets(ck, data: dict, base: Path) -> dict:
             t = dict(t)
             t["file"] = _prepared_target(ck, keys, name, t.pop("prepare"), t["file"], base)
         targets[name] = _build(ck, keys, TargetSpec, rename=rename, base_dir=str(base), **t)
+        if targets[name].file is not None:   # its contents too, before any case is identified or run
+            from .io import read_timeseries
+
+            try:
+                read_timeseries(targets[name].file)
+            except DfidError as exc:
+                ck.fail(keys + (rename and "csv" or "file",), str(exc))
     return targets
 
 
@@ -292,6 +309,9 @@ def _case_list(ck, data, plants, targets, methods) -> list:
     cases = []
     grid = data.get("grid")
     explicit = data.get("cases", [])
+    if grid is None and "cases" in data and isinstance(explicit, list) and not explicit:
+        ck.fail(("cases",), "is an empty list, so the campaign has no case: add [[cases]] tables, or remove "
+                            "'cases' to run the grid of every plant x target x method")
     if grid is None and not explicit:
         grid = {}
     if grid is not None:
@@ -336,7 +356,10 @@ def load_campaign(path: str | os.PathLike) -> Campaign:
     path = Path(path).resolve()
     if not path.is_file():
         raise CampaignError(f"campaign file not found: {path}")
-    text = path.read_text()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise CampaignError(f"{path}: not valid TOML (not UTF-8 text: {exc.reason} at byte {exc.start})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -358,7 +381,8 @@ def load_campaign(path: str | os.PathLike) -> Campaign:
         spec = _case_spec(ck, p, t, m, settings, plants, targets, methods)
         specs.append(CaseSpec(index=idx, name=name, plant=p, target=t, method=m, spec=spec))
     return Campaign(path=path, name=settings["name"], settings=settings, plants=plants, targets=targets,
-                    identification=ident, methods=methods, cases=specs)
+                    identification=ident, methods=methods, cases=specs,
+                    implicit_grid="grid" not in data and "cases" not in data)
 
 
 # --------------------------------------------------------------------------- resolution and keys
@@ -575,7 +599,7 @@ class _Progress:
              f"{self.done}/{self.total} done, {min(running, self.n_workers)} running, {self.failed} failed, "
              f"ETA {eta:.0f} s | {case.name}: {summary['status']}"
              + (f" in {it} iteration(s)" if it is not None else "")
-             + (f" ({summary['error'][:200]})" if summary.get("error") else ""))
+             + (f" ({(summary['error'].strip().splitlines() or [''])[0][:200]})" if summary.get("error") else ""))
 
 
 def _run_cases(executor, campaign, todo, out, paths, model_errors, counter, threads=None) -> None:
@@ -624,6 +648,8 @@ def run_campaign(path, out_dir, *, workers: int | None = None, scheduler: str | 
         Another process runs a campaign into ``out_dir`` (its lock names it); every case folder is
         locked too, by the run writing it (:func:`~dfid_fmi.spec.execute`).
     """
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise CampaignError(f"workers must be a whole number >= 1, got {workers!r}")
     from .lock import lock_folder
 
     campaign = path if isinstance(path, Campaign) else load_campaign(path)
@@ -640,6 +666,8 @@ def _run_locked(campaign, out, workers, scheduler, retry_failed, progress):
     (out / "campaign.toml").write_text(campaign.path.read_text())
     todo = _todo(campaign, out, retry_failed)
     total = len(campaign.cases)
+    if campaign.implicit_grid:
+        _say(progress, campaign, f"no [grid] or [[cases]] in {campaign.path.name}: every plant x target x method runs")
     _say(progress, campaign, f"{total} case(s): {total - len(todo)} already finished, {len(todo)} to run")
     if not todo:
         return _write_results(campaign, out)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import warnings
 
 from .errors import DfidConfigError, DfidError, DfidInterrupted
 from .files import hold_interrupt, interrupt_held, raise_held_interrupt
@@ -152,24 +153,36 @@ def _cmd_identify(args) -> int:
         flag = {"rms": "--rms", "band_hz": "--band", "duration_s": "--duration", "n_taps": "--taps",
                 "epochs": "--epochs", "mu_n": "--mu", "nperseg": "--nperseg", "seed": "--seed"}.get(exc.field, exc.field)
         raise DfidConfigError(f"{flag} {str(exc).split(': ', 1)[-1]}", field=flag) from None
-    with open_rig(_plant_spec(args)) as rig:
+    plant = _plant_spec(args)
+    with open_rig(plant) as rig:
+        drive = None
+        if args.drive:   # read (and checked) before the identification is played
+            _, drive, _ = read_timeseries_csv(args.drive, channels=rig.inputs, step_size=rig.step_size)
+        if band is not None and band[1] > 0.5 / rig.step_size:
+            raise DfidConfigError(f"--band {args.band}: the high edge {band[1]:g} Hz is above the rig's Nyquist "
+                                  f"frequency {0.5 / rig.step_size:g} Hz (step {rig.step_size:g} s)", field="--band")
+        if not args.output:
+            print(f"identify: fitting every output of the FMU, {list(rig.outputs)} (--output NAME, repeatable, "
+                  "fits only those: a run uses its target's columns)", file=sys.stderr, flush=True)
         with warnings.catch_warnings():
             warnings.simplefilter("always")
             model = identify(rig, args.method, band_hz=band,
                              rms=args.rms, duration_s=args.duration, seed=args.seed, n_taps=args.taps,
                              epochs=args.epochs, mu_n=args.mu, nperseg=args.nperseg, progress=True)
-        if args.drive:
-            _, drive, _ = read_timeseries_csv(args.drive, channels=rig.inputs, step_size=rig.step_size)
+        if drive is not None:
             model.quality["drive"] = model_quality(model, rig, drive)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    model.info["fmu"] = str(Path(plant.path).resolve())   # lets dfid run point at this model (_model_hint)
     model.save(out)
     _print_model(model, out, args.drive)
     fresh = model.quality.get("fresh")
     if fresh is not None and fresh > -10.0:
-        print(f"dfid: warning: the model predicts fresh data to only {fresh:.1f} dB NEE: the rig is far from linear at "
-              f"--rms {args.rms:g} (or the excitation misses it); try a level near the drive's, or let dfid run "
-              "identify from the target", file=sys.stderr)
+        from ._progress import say
+
+        say(f"dfid: warning: the model predicts fresh data to only {fresh:.1f} dB NEE: the rig is far from linear at "
+            f"--rms {args.rms:g} (or the excitation misses it); try a level near the drive's, or let dfid run "
+            "identify from the target")
     if args.plot:
         import matplotlib
 
@@ -300,6 +313,7 @@ def _cmd_run(args) -> int:
         if args.out is None:
             raise DfidConfigError("--out is required (or --resume DIR)", field="--out")
         spec, out = _run_spec(args), args.out
+        _model_hint(spec)
     outcome = execute(spec, out, progress=True, resume=bool(args.resume), overwrite=args.overwrite)
     s = outcome.summary
     goal = (f"the acceptance rule{' and ' + format(s['threshold_db'], 'g') + ' dB' if spec.stop.accept_mode == 'and' else ''}"
@@ -317,6 +331,34 @@ def _cmd_run(args) -> int:
         print(f"dfid: {s['error']}", file=sys.stderr)
     print(f"wrote {', '.join(str(out) + '/' + n for n in ('log.csv', 'drive.csv', 'response.csv', 'summary.json'))}")
     return 1 if s["status"].startswith("aborted") else 0
+
+
+def _model_hint(spec) -> None:
+    """Without --model: name a model that ``dfid identify`` wrote for this FMU, inputs, outputs and step
+    in the working folder, which --model would use instead of identifying again."""
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    if spec.model is not None:
+        return
+    fmu = str(Path(spec.plant.path).resolve())
+    for path in sorted(Path.cwd().glob("*.npz"))[:50]:
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+        except Exception:  # noqa: BLE001 - any other .npz is not a hint
+            continue
+        info = meta.get("info") or {}
+        if info.get("fmu") != fmu or (spec.plant.inputs and list(spec.plant.inputs) != meta.get("inputs")) \
+                or (spec.plant.outputs and list(spec.plant.outputs) != meta.get("outputs")) \
+                or (spec.plant.step_size and abs(spec.plant.step_size - meta.get("step_size", 0)) > 1e-12):
+            continue
+        print(f"dfid: hint: {path.name} is a model of this FMU from dfid identify ({meta.get('inputs')} -> "
+              f"{meta.get('outputs')}); --model {path.name} uses it instead of identifying again",
+              file=sys.stderr, flush=True)
+        return
 
 
 def _print_status(status) -> None:
@@ -355,8 +397,15 @@ def _cmd_iterate(args) -> int:
 
 
 def _cmd_convert(args) -> int:
-    from .io import read_timeseries, write_timeseries
+    from pathlib import Path
 
+    from .io import read_timeseries, write_timeseries
+    from .rpc import RPC_SUFFIXES
+
+    known = (".csv",) + RPC_SUFFIXES
+    if Path(args.output).suffix.lower() not in known:
+        raise DfidConfigError(f"{args.output}: unknown suffix {Path(args.output).suffix or '(none)'!r}; "
+                              f"the output's suffix picks its format: {', '.join(known)}", field="output")
     t, data, names = read_timeseries(args.input)
     path = write_timeseries(args.output, t, data, names, datatype="int16" if args.int16 else "float")
     print(f"{args.input} -> {path}: {len(names)} channel(s) {list(names)}, {len(t)} samples, step "
@@ -436,6 +485,8 @@ def _cmd_target_prepare(args) -> int:
 def _cmd_campaign(args) -> int:
     from .campaign import run_campaign
 
+    if args.workers is not None and args.workers < 1:
+        raise DfidConfigError(f"--workers must be >= 1, got {args.workers}", field="--workers")
     df = run_campaign(args.file, args.out, workers=args.workers, scheduler=args.scheduler,
                       retry_failed=args.retry_failed, progress=True)
     from .report import markdown_table
@@ -690,8 +741,16 @@ def _add_iterate_parser(sub):
     r.set_defaults(func=_cmd_iterate)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage error as one line ``dfid: error: ...`` (exit 2) like every other error."""
+
+    def error(self, message):
+        sub = self.prog.partition(" ")[2]
+        self.exit(2, f"dfid: error: {sub + ': ' if sub else ''}{message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="dfid", description="Drive file identification for FMU test-rig plants.")
+    parser = _Parser(prog="dfid", description="Drive file identification for FMU test-rig plants.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     _add_fmu_parser(sub)
@@ -725,6 +784,8 @@ def main(argv=None) -> int:
     a bug keeps its traceback."""
     parser = build_parser()
     args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    saved = warnings.showwarning
+    warnings.showwarning = _show_warning
     try:
         return int(args.func(args) or 0)
     except DfidInterrupted as exc:
@@ -736,6 +797,21 @@ def main(argv=None) -> int:
     except DfidError as exc:
         print(f"dfid: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        warnings.showwarning = saved
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """A dfid-fmi warning as one line ``dfid: warning: ...`` (no source line); any other the default way."""
+    from .errors import DfidWarning
+
+    if not issubclass(category, DfidWarning):   # what Python's own showwarning writes
+        (sys.stderr if file is None else file).write(warnings.formatwarning(message, category, filename, lineno, line))
+        return
+    from ._progress import say
+
+    say(f"dfid: warning: {message}", file=sys.stderr if file is None else file)
+
 
 
 #: functions that run as finalizers (garbage collection): a KeyboardInterrupt raised inside one is not

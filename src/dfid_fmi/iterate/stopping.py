@@ -78,10 +78,10 @@ class StopRule:
             raise DfidConfigError(f"threshold_db must be below 0 dB (e.g. -40), got {self.threshold_db:g}: 0 dB is an "
                                   "error as large as the target, which the first test (a drive at rest) already meets",
                                   field="threshold_db")
-        if self.threshold_on not in THRESHOLD_ON:
+        if not isinstance(self.threshold_on, str) or self.threshold_on not in THRESHOLD_ON:
             raise DfidConfigError(f"threshold_on must be one of {sorted(THRESHOLD_ON)}, got {self.threshold_on!r}",
                                   field="threshold_on")
-        if self.rule not in STOP_RULES:
+        if not isinstance(self.rule, str) or self.rule not in STOP_RULES:
             raise DfidConfigError(f"stop_rule must be one of {list(STOP_RULES)}, got {self.rule!r}", field="stop_rule")
         if _number(self.max_iter, "max_iter", integer=True) < 0:
             raise DfidConfigError(f"max_iter must be >= 0, got {self.max_iter!r}", field="max_iter")
