@@ -15,12 +15,14 @@ process of its own with the exit code and output it would have as ``dfid ...``. 
 run through ``python -m dfid_fmi.cli`` as plain subprocesses (:func:`test_plain_subprocess`), and
 ``DFID_BATTERY_PLAIN=1`` runs every case that way (slow).
 
-Cases the other issue-30 branches fix (run-folder lock and option checks before the folder is made,
-rig-command failures) are marked ``xfail(strict=False)`` so that they count once those are merged.
+Every case asserts exit 2, one ``dfid: error:`` line (besides the rig command's timeout line), no
+traceback and nothing left behind, except where a case says what it keeps (a failed rig command's
+log and drive, so that the run goes on).
 """
 
 from __future__ import annotations
 
+import re
 import json
 import os
 import shutil
@@ -196,9 +198,13 @@ def _with(base, flag, *values):
     return out
 
 
-def _case(name, argv, *, setup=None, xfail=None):
-    marks = [pytest.mark.xfail(strict=False, reason=xfail)] if xfail else []
-    return pytest.param({"argv": list(argv), "setup": setup}, id=name, marks=marks)
+INFO_LINE = re.compile(r"rig command timeout: \S+ s per test \(")
+
+
+def _case(name, argv, *, setup=None, xfail=None, keeps=None):
+    """``keeps``: a folder prefix where the command is meant to leave files (a failed rig command's log and drive,
+    so the run can go on); ``xfail`` is the branch that fixed the case, kept as a note."""
+    return pytest.param({"argv": list(argv), "setup": setup, "keeps": keeps}, id=name)
 
 
 CASES = [
@@ -329,13 +335,13 @@ CASES = [
     _case("iterate-run-timeout-negative", ["iterate", "run", "it", "--rig-command", PLAY_OK, "--timeout", "-1"],
           setup=COPY_ITER, xfail=RIGCMD),
     _case("iterate-run-command-fails", ["iterate", "run", "it", "--rig-command", PLAY_FAILS], setup=COPY_ITER,
-          xfail=RIGCMD),
+          xfail=RIGCMD, keeps="it/rig/"),
     _case("iterate-run-no-response", ["iterate", "run", "it", "--rig-command", PLAY_NOTHING], setup=COPY_ITER,
-          xfail=RIGCMD),
+          xfail=RIGCMD, keeps="it/rig/"),
     _case("iterate-run-timeout-hit", ["iterate", "run", "it", "--rig-command", PLAY_HANGS, "--timeout", "1"],
-          setup=COPY_ITER, xfail=RIGCMD),
+          setup=COPY_ITER, xfail=RIGCMD, keeps="it/rig/"),
     _case("iterate-run-command-missing", ["iterate", "run", "it", "--rig-command", "no-such-program {drive} {response}"],
-          setup=COPY_ITER, xfail=RIGCMD),
+          setup=COPY_ITER, xfail=RIGCMD, keeps="it/rig/"),
     # ---- convert
     *[_case(f"convert-{n}", ["convert", *a]) for n, a in (
         ("missing", (f"{F}/missing.csv", "o.csv")), ("dir", (f"{F}/adir", "o.csv")),
@@ -501,9 +507,14 @@ def test_bad_input(battery, case, request):
     shown = f"dfid {' '.join(r['argv'])}\n--- exit {r['rc']}\n--- stderr:\n{r['stderr']}--- stdout:\n{r['stdout']}"
     assert "Traceback" not in r["stdout"] + r["stderr"], shown
     assert r["rc"] == 2, shown
-    lines = [ln for ln in r["stderr"].splitlines() if ln.strip()]
+    # the one informative line a command may print before failing: the rig command's timeout it uses
+    lines = [ln for ln in r["stderr"].splitlines() if ln.strip() and not INFO_LINE.match(ln)]
     assert len(lines) == 1 and lines[0].startswith("dfid: error: "), shown
-    assert not r["left"], f"left behind: {r['left']}\n{shown}"
+    keeps = case["keeps"]
+    left = [p for p in r["left"] if not (keeps and (p + "/").startswith(keeps))]
+    assert not left, f"left behind: {left}\n{shown}"
+    if keeps:                                                  # what it keeps is there: the command's log
+        assert any(p.endswith("_log.txt") for p in r["left"]), shown
 
 
 def test_fixtures_untouched(battery):
