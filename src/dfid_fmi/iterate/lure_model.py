@@ -241,8 +241,12 @@ class LureModelIteration(UpdateLaw):
         if self.siso:
             records = [(u[:, 0], y[:, 0]) for u, y in records]
         with slow_step(f"lure-model: fitting the Lur'e model to {len(records)} record(s)", enabled=self.progress):
-            return fit_lure(records, model.n_taps, model.step_size, self.y0,
-                            g0=model.taps[:, 0, 0] if self.siso else model.taps,
+            # a rational model's taps run as long as the longest record it predicts: the Lur'e fit's own FIR
+            # is the least-squares length the identification fitted, and no longer than its shortest record
+            q = min(model.n_taps, ((model.info or {}).get("auto") or {}).get("n_taps") or model.n_taps,
+                    min(np.shape(u)[0] for u, _ in records))
+            return fit_lure(records, q, model.step_size, self.y0,
+                            g0=model.taps[:q, 0, 0] if self.siso else model.taps[:q],
                             structure=self.structure if self.siso else "one-path", n_alt=self.n_alt)
 
     def _judge(self) -> bool:
