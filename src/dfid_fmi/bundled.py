@@ -93,6 +93,11 @@ BUNDLED_MODELS: dict[str, dict[int, _FmuRecipe]] = {
         2: _FmuRecipe("repeat", "BadReset", "modelDescriptionBadReset.xml", ("integrator.c",), 2,
                       defines=("MODEL_NO_FMU_STATE", "MODEL_RESET_KEEPS_STATE")),
     },
+    # A limiter with a fast lag, linear inside its limits, whose fmi2Reset keeps its state.
+    "badlimiter": {
+        2: _FmuRecipe("repeat", "BadLimiter", "modelDescriptionBadLimiter.xml", ("limiter.c",), 2,
+                      defines=("MODEL_NO_FMU_STATE", "MODEL_RESET_KEEPS_STATE")),
+    },
     "badstate": {
         2: _FmuRecipe("repeat", "BadState", "modelDescriptionBadState.xml", ("backlash.c",), 2),
     },

@@ -235,3 +235,22 @@ def test_a_reset_that_fails_falls_back_to_a_new_instance(monkeypatch, capsys):
         assert np.array_equal(rig.play(d), rig.play(d))
     finally:
         rig.close()
+
+
+def test_a_linear_limiter_whose_reset_keeps_its_state_converges_in_two_tests():
+    """The OpenModelica-style block of the issue: a limiter (a fast lag, linear inside its limits) whose
+    fmi2Reset keeps its state. Re-created for every play, it plays like any linear plant: the default
+    identification and law reach -40 dB within 2 tests on a target from a known drive inside the limits."""
+    from dfid_fmi.iterate import make_law, run_dfid
+    from dfid_fmi.spec import IdentificationSpec, identify_model
+
+    with FmuRig(dfid_fmi.bundled_fmu("badlimiter"), step_size=0.001) as rig:
+        assert rig.reset_mode == "reinstantiate"
+        t = np.arange(8000) * 0.001
+        fade = np.clip(t / 0.5, 0.0, 1.0) ** 2 * np.clip((t[-1] - t) / 0.5, 0.0, 1.0) ** 2   # from and to rest
+        drive = (fade * (3.0 * np.sin(2 * np.pi * 1.3 * t) + 2.0 * np.sin(2 * np.pi * 4.1 * t + 1.0)))[:, None]
+        target = rig.play(drive)
+        model = identify_model(IdentificationSpec(), rig, target, progress=False)
+        result = run_dfid(rig, target, make_law("lure-model", rig=rig, model=model), model=model, max_iter=4,
+                          threshold_db=-40.0, progress=False)
+    assert result.iterations_to_threshold is not None and result.iterations_to_threshold <= 2, result.log
