@@ -754,9 +754,11 @@ def _planned_bytes(spec, target, rig) -> int:
 
 
 def _write_target(out, rig, target) -> None:
+    from ._progress import slow_step
     from .io import write_timeseries_csv
 
-    write_timeseries_csv(out / "target.csv", rig.time(target.shape[0]), target, rig.outputs)
+    with slow_step(f"writing {out / 'target.csv'} ({target.shape[0]:,} rows)"):   # a long target takes a while
+        write_timeseries_csv(out / "target.csv", rig.time(target.shape[0]), target, rig.outputs)
 
 
 def with_noise(spec: RunSpec, rig, target):
