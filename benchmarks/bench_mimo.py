@@ -50,7 +50,8 @@ class _Counting:
 
 def make_targets(name: str, duration_s: float, seed: int = 0) -> dict:
     """kind -> (drive, target) on the FMU ``name`` (see the module docstring)."""
-    from dfid_fmi.spec import PlantSpec, open_rig
+    from dfid_fmi.runner import open_rig
+    from dfid_fmi.spec import PlantSpec
     from dfid_fmi.zoo import targets as zt
 
     inputs, outputs, drive_rms = PLANTS[name]
@@ -74,7 +75,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
     from dfid_fmi.cli import main as dfid
     from dfid_fmi.io import write_timeseries_csv
-    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.runner import identify_model
+    from dfid_fmi.spec import IdentificationSpec
 
     out = Path(args.out or tempfile.mkdtemp(prefix="bench_mimo_"))
     out.mkdir(parents=True, exist_ok=True)

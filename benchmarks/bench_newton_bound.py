@@ -82,7 +82,8 @@ def newton_cell(rig, target, model, steps: int = 5, krylov: int = 40, threshold_
 def main(argv=None) -> int:
     from dfid_fmi.iterate import make_law, run_dfid
     from dfid_fmi.report import markdown_table
-    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.runner import identify_model
+    from dfid_fmi.spec import IdentificationSpec
     from dfid_fmi.zoo import ZOO, zoo_rig, zoo_targets
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -7,7 +7,7 @@ cell by cell (every plant of `dfid_fmi.zoo.ZOO` x every target of `zoo_targets(n
                                    [--out results/zoo] [--write-results]
 
 The project's laws start the way `dfid run` does without `--model`: the default identification
-(`spec.identify_model(IdentificationSpec(), rig, target)`: excitation derived from the target, within its
+(`runner.identify_model(IdentificationSpec(), rig, target)`: excitation derived from the target, within its
 60 s of rig time), then the law from a zero drive. The plain-RPC column is the loop a test engineer sets up
 by hand on an RPC-class system (`dfid_fmi.experiments.plain_rpc`): its own identification within the same
 rig time (white pilot, then noise shaped like the drive the target needs, H1), then u += beta H+ e with a
@@ -246,7 +246,8 @@ def _run_plant(name: str, settings: dict):
     when ``settings["buffered"]``: plants run in parallel)."""
     from dfid_fmi.experiments.plain_rpc import RecordingRig
     from dfid_fmi.iterate import DEFAULT_LAW, DriveLimits
-    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.runner import identify_model
+    from dfid_fmi.spec import IdentificationSpec
     from dfid_fmi.zoo import zoo_rig, zoo_targets
 
     columns, betas, max_iter, options = (settings[k] for k in ("columns", "betas", "max_iter", "options"))

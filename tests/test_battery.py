@@ -386,7 +386,7 @@ CASES = [
 
 _ZYGOTE = textwrap.dedent(r"""
     import json, os, signal, sys, time, traceback
-    import dfid_fmi.cli, dfid_fmi.spec, dfid_fmi.campaign, dfid_fmi.external, dfid_fmi.report, dfid_fmi.describe
+    import dfid_fmi.cli, dfid_fmi.spec, dfid_fmi.runner, dfid_fmi.campaign, dfid_fmi.external, dfid_fmi.report, dfid_fmi.describe
     import dfid_fmi.rig.fmu, dfid_fmi.identify, dfid_fmi.rpc, pandas
     jobs, parallel, timeout = json.load(sys.stdin), int(sys.argv[1]), float(sys.argv[2])
     results, running, queue = {}, {}, list(jobs)

@@ -3,7 +3,7 @@
 The cluster's worker processes load a preload script (``preload=``: every worker the nanny starts,
 the one restarted after the kill too) that logs every *real* play of the FMU rig, ``FmuRig._play``,
 to one file: the worker's pid, the case folder running (from a wrapper around
-``dfid_fmi.spec.execute``, which ``_case_task`` calls) and the SHA-256 of the drive. Tests answered
+``dfid_fmi.runner.execute``, which ``_case_task`` calls) and the SHA-256 of the drive. Tests answered
 from the record by :class:`~dfid_fmi.rig.ReplayRig` never reach ``FmuRig._play``, so the log says
 which tests of the killed case were played twice. Nothing in the run folder says it: ``state.json``
 keeps ``rig_plays`` only for a noisy rig, and that count is restored on resume (it numbers the
@@ -111,11 +111,11 @@ LOG = {log!r}
 
 
 def dask_setup(worker):
-    import dfid_fmi.spec as spec
+    import dfid_fmi.runner as runner
     from dfid_fmi.rig.fmu import FmuRig
 
     current = {{"case": "-"}}
-    execute = spec.execute
+    execute = runner.execute
 
     def traced_execute(s, out_dir, *args, **kwargs):
         current["case"] = os.path.abspath(str(out_dir))
@@ -132,7 +132,7 @@ def dask_setup(worker):
             f.write(f"{{os.getpid()}} {{current['case']}} {{d}}\\n")
         return play(self, drive)
 
-    spec.execute = traced_execute
+    runner.execute = traced_execute
     FmuRig._play = traced_play
 '''
 

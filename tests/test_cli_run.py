@@ -163,12 +163,12 @@ def test_user_errors_are_one_line_and_bugs_keep_their_traceback(target_csv, tmp_
     err = capsys.readouterr().err
     assert rc == 2 and "no output named 'nope'" in err and "Traceback" not in err
     # a ValueError that is not a project error is a bug: it propagates with its traceback
-    import dfid_fmi.spec as spec
+    import dfid_fmi.runner as runner
 
     def broken(*a, **k):
         raise ValueError("a bug")
 
-    monkeypatch.setattr(spec, "execute", broken)
+    monkeypatch.setattr(runner, "execute", broken)
     with pytest.raises(ValueError, match="a bug"):
         main(["run", "--fmu", "suspension", "--output", "y", "--target", str(target_csv), "--out",
               str(tmp_path / "bug")])

@@ -2,6 +2,7 @@
 playing each drive through the bundled FMU outside dfid (tests/rigs/play_suspension.py, fmpy only),
 and the iteration converges exactly like `dfid run` on the same model."""
 
+import json
 import shlex
 import subprocess
 import sys
@@ -68,15 +69,45 @@ def test_physical_rig_iteration_converges_like_dfid_run(setup, capsys):
         iterate_next(out, folder / "measured_0.csv")
 
 
-def test_rig_command_plays_every_test(setup):
+@pytest.fixture(scope="module")
+def commanded(setup):
+    """An iteration whose every test the rig command played (``dfid iterate run``)."""
     folder, target, model, ref, fmu = setup
     out = folder / "cmd"
     assert main(["iterate", "init", "--target", str(target), "--model", str(model), "--method", "inverse-frf",
                  "--max-iter", "8", "--out", str(out)]) == 0
     command = " ".join(shlex.quote(a) for a in (sys.executable, str(PLAY), str(fmu))) + " {drive} {response}"
     assert main(["iterate", "run", str(out), "--rig-command", command]) == 0
-    assert iterate_status(out)["status"].startswith("converged")
-    _same_as_run(ref, out)
+    return out
+
+
+def test_rig_command_plays_every_test(setup, commanded):
+    ref = setup[3]
+    assert iterate_status(commanded)["status"].startswith("converged")
+    _same_as_run(ref, commanded)
+
+
+def test_iterate_and_run_write_summaries_with_the_same_keys(setup, commanded):
+    """One summary writer: `dfid iterate` and `dfid run` describe a run with the same keys and status words."""
+    ref = setup[3]
+    it, run = (json.loads((f / "summary.json").read_text()) for f in (commanded, ref))
+    assert set(it) == set(run)
+    assert it["status"] == run["status"] and it["law"] == run["law"] == "inverse-frf"
+    assert it["law_settings"] == run["law_settings"] and it["model"]["method"] == run["model"]["method"] == "ls"
+    assert it["fmu"] is None and run["fmu"].endswith(".fmu")
+    for key in ("iterations_played", "iterations_to_threshold", "best_iteration", "best_nee_db", "threshold_db",
+                "threshold_on"):
+        assert it[key] == run[key], key
+
+
+def test_the_python_default_law_is_the_cli_one(setup, tmp_path):
+    """`iterate_init` without a law starts the run with the law `dfid run` and `dfid iterate init` default to."""
+    from dfid_fmi.external import iterate_init
+    from dfid_fmi.iterate import DEFAULT_LAW
+
+    folder, target, model, ref, fmu = setup
+    iterate_init(target, model, tmp_path / "default", progress=False)
+    assert json.loads((tmp_path / "default" / "run.json").read_text())["spec"]["law"]["name"] == DEFAULT_LAW
 
 
 def test_a_wrong_response_file_is_refused_and_nothing_recorded(setup, tmp_path):
@@ -98,6 +129,7 @@ def test_a_wrong_response_file_is_refused_and_nothing_recorded(setup, tmp_path):
         main_args = ["iterate", "init", "--target", str(target), "--model", str(model), "--max-iter", "3",
                      "--out", str(out)]
         from dfid_fmi.external import iterate_init
+        from dfid_fmi.iterate.stopping import StopRule
 
-        iterate_init(target, model, out, max_iter=3)
+        iterate_init(target, model, out, stop=StopRule(max_iter=3))
     assert main(main_args) == 2

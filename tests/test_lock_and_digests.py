@@ -77,7 +77,7 @@ def test_two_concurrent_runs_into_one_folder_leave_one_run(files, tmp_path):
     assert f"pid {winner[0]} " in line or "holds another run" in line, line
     method = "pt-fxlms" if winner is results[0] else "inverse-frf"
     assert json.loads((out / "run.json").read_text())["spec"]["law"]["name"] == method
-    assert json.loads((out / "summary.json").read_text())["method"] == method
+    assert json.loads((out / "summary.json").read_text())["law"] == method
     assert len(pd.read_csv(out / "log.csv")) == 4
     assert not (out / LOCK_NAME).exists()                    # released
     assert main(["report", str(out)]) == 0                   # every file is the one run's
@@ -133,14 +133,14 @@ def test_a_run_refused_inside_the_folder_removes_what_it_made_and_the_rerun_work
 
 
 def test_a_run_that_fails_after_claiming_a_new_folder_leaves_none(files, tmp_path, monkeypatch, capsys):
-    import dfid_fmi.spec as spec
+    import dfid_fmi.runner as runner
     from dfid_fmi.errors import ExcitationError
 
     def fails(*args, **kwargs):
         assert (tmp_path / "run" / "run.json").is_file()          # the folder was claimed
         raise ExcitationError("the identification excitation made the rig fail")
 
-    monkeypatch.setattr(spec, "_model_for", fails)
+    monkeypatch.setattr(runner, "_model_for", fails)
     args = [a for a in _run_args(files, tmp_path / "run") if a != "--model"]
     args.pop(args.index(str(files[1])))
     assert main(args) == 2

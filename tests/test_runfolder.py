@@ -80,7 +80,8 @@ def test_a_folder_holding_another_run_is_refused_unless_overwritten(target, tmp_
 
 
 def test_resume_in_python_is_bit_identical_with_seeded_noise(tmp_path):
-    from dfid_fmi.spec import PlantSpec, RunSpec, StopRule, TargetSpec, execute
+    from dfid_fmi.runner import execute
+    from dfid_fmi.spec import PlantSpec, RunSpec, StopRule, TargetSpec
 
     spec = RunSpec(plant=PlantSpec(fmu="suspension", outputs=("y",)), target=TargetSpec(preset="paper-like",
                    duration_s=4.0), stop=StopRule(threshold_db=-300, max_iter=6), noise_db=40.0, noise_seed=3)
@@ -103,12 +104,13 @@ def test_resume_keeps_the_default_laws_model_stage(tmp_path):
     """The default law's Lur'e model is fitted on the identification record: the run folder's model.npz keeps it,
     so a resumed run takes the same model-based steps as the run never interrupted."""
     from dfid_fmi.identify import LinearModel
-    from dfid_fmi.spec import PlantSpec, RunSpec, StopRule, TargetSpec, execute
+    from dfid_fmi.runner import execute
+    from dfid_fmi.spec import PlantSpec, RunSpec, StopRule, TargetSpec
 
     spec = RunSpec(plant=PlantSpec(fmu="suspension", outputs=("y",)), target=TargetSpec(preset="paper-like",
                    duration_s=4.0), stop=StopRule(threshold_db=-300, max_iter=4))
     ref = execute(spec, tmp_path / "ref", progress=False)
-    assert ref.summary["law"]["law"] == "lure-model" and ref.summary["law"]["stages"].startswith("M")
+    assert ref.summary["law"] == "lure-model" and ref.summary["law_settings"]["stages"].startswith("M")
     saved = LinearModel.load(tmp_path / "ref" / "model.npz")
     assert saved.data is not None and all(np.array_equal(a, b) for a, b in zip(saved.data, ref.model.data))
     part = tmp_path / "part"
@@ -119,7 +121,7 @@ def test_resume_keeps_the_default_laws_model_stage(tmp_path):
     (part / "state.json").write_text(json.dumps(state))
     (part / "summary.json").unlink()
     again = execute(spec, part, progress=False, resume=True)
-    assert again.summary["law"]["stages"] == ref.summary["law"]["stages"]
+    assert again.summary["law_settings"]["stages"] == ref.summary["law_settings"]["stages"]
     np.testing.assert_array_equal(again.result.drive, ref.result.drive)
     pd.testing.assert_frame_equal(again.result.log.drop(columns="wall_s"), ref.result.log.drop(columns="wall_s"))
 

@@ -7,7 +7,8 @@ import pytest
 
 from dfid_fmi.errors import DfidConfigError
 from dfid_fmi.iterate.stopping import Rollback, StopRule
-from dfid_fmi.spec import IdentificationSpec, LawSpec, PlantSpec, RunSpec, TargetSpec, execute, resolve_fmu
+from dfid_fmi.runner import execute
+from dfid_fmi.spec import IdentificationSpec, LawSpec, PlantSpec, RunSpec, TargetSpec, resolve_fmu
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +107,8 @@ def test_a_rectifying_output_is_named_when_the_model_is_identified(capsys):
     """The run says which outputs' mean the linear model does not explain, and what the law does about it."""
     from types import SimpleNamespace
 
-    from dfid_fmi.spec import LawSpec, _say_rectifying
+    from dfid_fmi.runner import _say_rectifying
+    from dfid_fmi.spec import LawSpec
 
     model = SimpleNamespace(outputs=("y1", "y2"), info={"unexplained_mean_db": [-15.1, -80.0]})
     _say_rectifying(SimpleNamespace(law=LawSpec()), model)

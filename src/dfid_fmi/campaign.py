@@ -2,7 +2,7 @@
 
 Runs in a local pool of fresh worker processes (so a crashing or leaking FMU only fails its own
 case) or on a Dask distributed cluster through its ``concurrent.futures`` executor. Every case
-is a :class:`~dfid_fmi.spec.RunSpec` run by :func:`~dfid_fmi.spec.execute`, exactly as ``dfid
+is a :class:`~dfid_fmi.spec.RunSpec` run by :func:`~dfid_fmi.runner.execute`, exactly as ``dfid
 run`` runs one, into its own folder; a rerun skips the finished ones (keyed by a hash of the
 case definition and the contents of its input files), and an unfinished case continues from its
 last completed test (its folder is a :class:`~dfid_fmi.runfolder.RunFolder`), so a campaign killed
@@ -10,10 +10,10 @@ at any point resumes to the same results. Every entry is validated on load, with
 
 File format (see ``examples/campaign_paper.toml``)::
 
-    [campaign]            name, threshold_db (-40), threshold_on ("nee_dyn" | "nee"), accept ("rms_pct<=5,
+    [campaign]            name, threshold_db, threshold_on ("nee_dyn" | "nee"), accept ("rms_pct<=5,
                           psd_db<=1.5,..."), accept_mode ("instead" | "and"), stop_rule
-                          ("total" | "every"), max_iter (50), patience, damage_band, damage_exponent,
-                          rollback_margin_db, min_scale, slices ([[t0, t1], ...]), noise_db,
+                          ("total" | "every"), max_iter, patience, damage_band, damage_exponent,
+                          rollback_margin_db, min_scale (defaults: StopRule's and Rollback's), slices ([[t0, t1], ...]), noise_db,
                           noise_seed, drive_format ("csv" | "drv" | "drv-int16"),
                           abort_response = {output = limit or [low, high]}, ramp = [-12, 3],
                           target_shift (samples, or {output = samples}; -1: a target made with
@@ -457,7 +457,7 @@ def _task_threads(threads: int | None):
 
 def _identify_task(spec, model_path: str, threads: int | None = None) -> dict:
     """Worker: identify the model of a plant (shared by the cases that use it), as ``dfid run`` would."""
-    from .spec import identify_model, load_target, open_rig, with_noise
+    from .runner import identify_model, load_target, open_rig, with_noise
 
     path = Path(model_path)
     if path.is_file():
@@ -472,7 +472,7 @@ def _identify_task(spec, model_path: str, threads: int | None = None) -> dict:
 
 
 def _failed(folder: Path, error: str, tb: str = "") -> dict:
-    from .spec import write_json
+    from .runner import write_json
 
     folder.mkdir(parents=True, exist_ok=True)
     summary = {"status": "failed", "error": error, "iterations_to_threshold": None, "iterations_played": None,
@@ -484,9 +484,9 @@ def _failed(folder: Path, error: str, tb: str = "") -> dict:
 
 
 def _case_task(spec, case_dir: str, model_path: str, threads: int | None = None) -> dict:
-    """Worker: run one case with :func:`~dfid_fmi.spec.execute` into its folder (summary.json last)."""
+    """Worker: run one case with :func:`~dfid_fmi.runner.execute` into its folder (summary.json last)."""
     from .identify import LinearModel
-    from .spec import execute
+    from .runner import execute
 
     folder = Path(case_dir)
     summary = folder / "summary.json"
@@ -646,7 +646,7 @@ def run_campaign(path, out_dir, *, workers: int | None = None, scheduler: str | 
     ------
     FolderBusyError
         Another process runs a campaign into ``out_dir`` (its lock names it); every case folder is
-        locked too, by the run writing it (:func:`~dfid_fmi.spec.execute`).
+        locked too, by the run writing it (:func:`~dfid_fmi.runner.execute`).
     """
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise CampaignError(f"workers must be a whole number >= 1, got {workers!r}")

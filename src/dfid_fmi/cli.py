@@ -136,8 +136,7 @@ def _cmd_identify(args) -> int:
 
     from .identify import identify, model_quality
     from .io import read_timeseries_csv
-    from .spec import open_rig
-
+    from .runner import open_rig
     from .spec import IdentificationSpec
 
     if args.method != "linearize" and args.rms is None:
@@ -298,7 +297,7 @@ def _resumed_spec(args):
 
 
 def _cmd_run(args) -> int:
-    from .spec import execute
+    from .runner import execute
 
     if args.resume:
         from pathlib import Path
@@ -378,12 +377,13 @@ def _print_status(status) -> None:
 
 def _cmd_iterate(args) -> int:
     from .external import iterate_init, iterate_next, iterate_status, iterate_with_command
+    from .iterate.stopping import StopRule
 
     if args.iterate_command == "init":
         _check_threshold(args.threshold_db)
         law_options = {} if args.step is None else {"step": args.step}
-        status = iterate_init(args.target, args.model, args.out, law=args.method, law_options=law_options,
-                              threshold_db=args.threshold_db, threshold_on=args.threshold_on, max_iter=args.max_iter,
+        stop = StopRule(threshold_db=args.threshold_db, threshold_on=args.threshold_on, max_iter=args.max_iter)
+        status = iterate_init(args.target, args.model, args.out, law=args.method, law_options=law_options, stop=stop,
                               drive0=args.drive0, drive_format=args.drive_format,
                               abort_response=_parse_abort(args.abort_response), overwrite=args.overwrite)
     elif args.iterate_command == "next":
@@ -560,7 +560,7 @@ def _add_run_parser(sub):
     from .spec import IdentificationSpec
     from .io import DRIVE_FORMATS
     from .iterate import DEFAULT_LAW, LAWS
-    from .iterate.stopping import STOP_RULES, THRESHOLD_ON
+    from .iterate.stopping import STOP_RULES, THRESHOLD_ON, StopRule
 
     rp = sub.add_parser("run", help="iterate a drive file on an FMU rig until it replays a target")
     _add_plant_options(rp, "the target's columns", required=False)
@@ -569,9 +569,9 @@ def _add_run_parser(sub):
                     help=f"update law (default {DEFAULT_LAW}: the fewest tests on the plant zoo, "
                          "benchmarks/bench_zoo.py; pt-fxlms: the paper's)")
     rp.add_argument("--model", help="LinearModel .npz (default: identify one from the target)")
-    rp.add_argument("--identify-method", default="ls", choices=[m for m in METHODS if m != "linearize"],
-                    help="identification method when no --model is given (default ls)")
-    _ident = IdentificationSpec()
+    _ident, _stop = IdentificationSpec(), StopRule()
+    rp.add_argument("--identify-method", default=_ident.method, choices=[m for m in METHODS if m != "linearize"],
+                    help=f"identification method when no --model is given (default {_ident.method})")
     rp.add_argument("--identify-seconds", type=float, default=None,
                     help=f"rig time the identification may take: probe, pilot, excitation and validation (default "
                          f"{BUDGET_PER_INPUT_S:g} s per input)")
@@ -581,13 +581,16 @@ def _add_run_parser(sub):
                          "needs; white: band-limited white noise at that level; test-level: the spectrum and "
                          "level of the drive the target needs, estimated through a low-level white pilot)")
     rp.add_argument("--step", type=float, help="mu_n for pt-fxlms, beta for the inverse methods (default 1)")
-    rp.add_argument("--threshold-db", type=float, default=-40.0, help="stop at this NEE (default -40)")
-    rp.add_argument("--threshold-on", default="nee_dyn", choices=sorted(THRESHOLD_ON),
-                    help="apply the threshold to the NEE with the target mean removed (default nee_dyn) or to "
-                         "the paper's NEE on the target as given (nee)")
-    rp.add_argument("--stop-rule", default="total", choices=list(STOP_RULES),
-                    help="several outputs: stop on the weighted total NEE or only when every channel passes")
-    rp.add_argument("--max-iter", type=int, default=50, help="most iterations after the initial one (default 50)")
+    rp.add_argument("--threshold-db", type=float, default=_stop.threshold_db,
+                    help=f"stop at this NEE (default {_stop.threshold_db:g})")
+    rp.add_argument("--threshold-on", default=_stop.threshold_on, choices=sorted(THRESHOLD_ON),
+                    help=f"apply the threshold to the NEE with the target mean removed (nee_dyn) or to the paper's "
+                         f"NEE on the target as given (nee; default {_stop.threshold_on})")
+    rp.add_argument("--stop-rule", default=_stop.rule, choices=list(STOP_RULES),
+                    help="several outputs: stop on the weighted total NEE or only when every channel passes "
+                         f"(default {_stop.rule})")
+    rp.add_argument("--max-iter", type=int, default=_stop.max_iter,
+                    help=f"most iterations after the initial one (default {_stop.max_iter})")
     rp.add_argument("--accept", metavar="RULE",
                     help='stop when every channel meets this rule instead of the NEE threshold, e.g. '
                          '"rms_pct<=5,peak_pct<=10,psd_db<=1.5,damage=0.9:1.1,trac>=0.98"')
@@ -607,7 +610,8 @@ def _add_run_parser(sub):
     rp.add_argument("--noise-seed", type=int, default=0)
     rp.add_argument("--damage-exponent", type=float, default=5.0, help="Basquin exponent of the pseudo-damage (5)")
     rp.add_argument("--damage-band", metavar="A:B", help="also accept when every damage ratio is in [A, B]")
-    rp.add_argument("--patience", type=int, help="stop after this many iterations without 0.1 dB improvement")
+    rp.add_argument("--patience", type=int,
+                    help=f"stop after this many iterations without {_stop.min_improvement_db:g} dB improvement")
     rp.add_argument("--drive-format", default="csv", choices=list(DRIVE_FORMATS),
                     help="also write the drive as an RPC III .drv file (32-bit float or int16)")
     rp.add_argument("--srs", type=float, nargs="?", const=0.05, metavar="DAMPING",
@@ -702,7 +706,7 @@ def _add_target_prepare_parser(tsub):
 def _add_iterate_parser(sub):
     from .io import DRIVE_FORMATS
     from .iterate import DEFAULT_LAW, LAWS
-    from .iterate.stopping import THRESHOLD_ON
+    from .iterate.stopping import THRESHOLD_ON, StopRule
 
     it = sub.add_parser("iterate", help="iterate with a physical rig or an external program, one test at a time "
                                         "(all state in a folder)")
@@ -714,9 +718,12 @@ def _add_iterate_parser(sub):
     i.add_argument("--out", required=True, help="the folder that holds the iteration")
     i.add_argument("--method", default=DEFAULT_LAW, choices=sorted(LAWS), help=f"update law (default {DEFAULT_LAW})")
     i.add_argument("--step", type=float, help="mu_n for pt-fxlms, beta for the inverse methods (default 1)")
-    i.add_argument("--threshold-db", type=float, default=-40.0, help="stop at this NEE (default -40)")
-    i.add_argument("--threshold-on", default="nee_dyn", choices=sorted(THRESHOLD_ON))
-    i.add_argument("--max-iter", type=int, default=50, help="most tests after the initial one (default 50)")
+    _stop = StopRule()
+    i.add_argument("--threshold-db", type=float, default=_stop.threshold_db,
+                   help=f"stop at this NEE (default {_stop.threshold_db:g})")
+    i.add_argument("--threshold-on", default=_stop.threshold_on, choices=sorted(THRESHOLD_ON))
+    i.add_argument("--max-iter", type=int, default=_stop.max_iter,
+                   help=f"most tests after the initial one (default {_stop.max_iter})")
     i.add_argument("--drive0", metavar="FILE", help="first drive (CSV or .drv; default zeros)")
     i.add_argument("--drive-format", default="csv", choices=list(DRIVE_FORMATS), help="format of the drive files")
     i.add_argument("--abort-response", action="append", metavar="OUTPUT=MAX|OUTPUT=LOW:HIGH")

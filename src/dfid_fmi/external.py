@@ -19,12 +19,15 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
 from .errors import DfidAborted, DfidConfigError, ResponseNeeded, RunFolderError, StepError
 from .files import atomic_save_npy, atomic_write
+from .iterate import DEFAULT_LAW
+from .iterate.stopping import StopRule
 from .runfolder import RunFolder, digest
 
 __all__ = ["iterate_init", "iterate_next", "iterate_status", "iterate_with_command"]
@@ -36,9 +39,9 @@ def _drive_name(n: int, fmt: str) -> str:
     return f"drive_{n:04d}.{'drv' if fmt.startswith('drv') else 'csv'}"
 
 
-def iterate_init(target, model, out_dir, *, law="adaptive-frf", law_options=None, threshold_db: float = -40.0,
-                 threshold_on: str = "nee_dyn", max_iter: int = 50, drive0=None, drive_format: str = "csv",
-                 abort_response=None, overwrite: bool = False, progress: bool = True) -> dict:
+def iterate_init(target, model, out_dir, *, law: str = DEFAULT_LAW, law_options=None, stop: StopRule | None = None,
+                 drive0=None, drive_format: str = "csv", abort_response=None, overwrite: bool = False,
+                 progress: bool = True) -> dict:
     """Start an external-rig iteration in ``out_dir``: check everything, write the first drive.
 
     Parameters
@@ -50,9 +53,10 @@ def iterate_init(target, model, out_dir, *, law="adaptive-frf", law_options=None
     out_dir : path
         The folder that holds the iteration (refused if it holds another run).
     law, law_options : str, dict
-        The update law and its options (as ``dfid run --method``).
-    threshold_db, threshold_on, max_iter
-        The stop rule.
+        The update law (default :data:`~dfid_fmi.iterate.DEFAULT_LAW`, as ``dfid run``) and its options
+        (as ``dfid run --method``).
+    stop : StopRule, optional
+        The stop rule (default: :class:`~dfid_fmi.iterate.stopping.StopRule`'s, as ``dfid run``).
     drive0 : path, optional
         First drive (default: zeros, the rig at rest).
     drive_format : {"csv", "drv", "drv-int16"}
@@ -69,8 +73,8 @@ def iterate_init(target, model, out_dir, *, law="adaptive-frf", law_options=None
     from .identify import LinearModel
     from .io import DRIVE_FORMATS, read_timeseries, warn_time_origin
     from .iterate.limits import ResponseLimits
-    from .iterate.stopping import StopRule
-    from .spec import LawSpec, check_target
+    from .runner import check_target
+    from .spec import LawSpec
 
     if drive_format not in DRIVE_FORMATS:
         raise DfidConfigError(f"drive_format must be one of {list(DRIVE_FORMATS)}, got {drive_format!r}",
@@ -96,7 +100,7 @@ def iterate_init(target, model, out_dir, *, law="adaptive-frf", law_options=None
         _, u0, _ = read_timeseries(drive0, channels=m.inputs, step_size=m.step_size)
         if u0.shape[0] != d.shape[0]:
             raise DfidConfigError(f"{drive0} has {u0.shape[0]} rows but the target has {d.shape[0]}", field="drive0")
-    stop = StopRule(threshold_db=threshold_db, threshold_on=threshold_on, max_iter=max_iter)
+    stop = StopRule() if stop is None else stop
     limits = ResponseLimits(abort_response or {})
     limits.check_names(names)
     law_spec = LawSpec(law, dict(law_options or {}))
@@ -167,9 +171,12 @@ def _advance(folder: RunFolder, rig, *, progress: bool = True, new_record: bool 
     from .iterate.stopping import StopRule
     from .rig.command import RigCommandError
     from .rig.replay import ReplayRig
-    from .spec import LawSpec, write_json
+    from .runner import loop_status, run_summary, write_summary
+    from .spec import LawSpec
 
+    t0 = time.perf_counter()
     spec, target, t, model, u0 = _load(folder)
+    stop = StopRule(**spec["stop"])
     done = folder.reopen()
     drives, responses = folder.recorded(done)
     replay = ReplayRig(rig, drives, responses, inputs=model.inputs, outputs=model.outputs,
@@ -186,7 +193,7 @@ def _advance(folder: RunFolder, rig, *, progress: bool = True, new_record: bool 
 
     (folder.path / _PENDING).unlink(missing_ok=True)
     try:
-        result = run_dfid(replay, target, law, model=model, drive0=u0, stop=StopRule(**spec["stop"]), abort=limits,
+        result = run_dfid(replay, target, law, model=model, drive0=u0, stop=stop, abort=limits,
                           log_path=folder.path / "log.csv", on_test=on_test, progress=False)
     except ResponseNeeded as need:
         _wait_for(folder, spec, t, model, need.test, need.drive, f"waiting for the response to test {need.test}")
@@ -207,16 +214,12 @@ def _advance(folder: RunFolder, rig, *, progress: bool = True, new_record: bool 
                               f"dfid iterate run {folder.path}, or play {folder.path / name} and dfid iterate next "
                               f"{folder.path} --response FILE",
                               test=failure.test, drive=failure.drive, status=failure.status) from None
-    status = "converged" if result.converged else "not converged"
-    if result.stop_event:
-        status += f"; {result.stop_event}"
-    summary = {"status": status, "error": result.stop_message, "method": spec["law"]["name"], "law": result.law,
-               "iterations_played": int(len(result.log) - 1), "iterations_to_threshold": result.iterations_to_threshold,
-               "best_iteration": result.best_iteration, "best_nee_db": result.best_nee_db,
-               "best_nee_dyn_db": float(result.log["nee_dyn_db"].iloc[result.best_iteration])}
+    status, error = loop_status(result)
+    summary = run_summary(result, law=spec["law"]["name"], model=model, stop=stop, status=status, error=error,
+                          wall_s=time.perf_counter() - t0)
     result.save(folder.path)
-    write_json(folder.path / "summary.json", summary)
-    folder.finish(status)
+    write_summary(folder, summary)
+    status = summary["status"]
     if progress:
         print(f"done: {status}; best drive (iteration {result.best_iteration}, NEE "
               f"{result.log['nee_dyn_db'].iloc[result.best_iteration]:.2f} dB with the target mean removed) in "

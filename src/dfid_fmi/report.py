@@ -38,8 +38,6 @@ def markdown_table(df, index: bool = False, headers=None, formatter=None) -> str
 # model.npz, run.json (the run's specification: plant, target, law, drive limits) and summary.json.
 # A campaign's page holds its results table and links to one such page per case.
 
-#: the threshold line drawn when the folder does not say which one was used
-DEFAULT_THRESHOLD_DB = -40
 #: PSD tolerance band [dB] around the target's PSD when summary.json gives none
 DEFAULT_PSD_TOLERANCE_DB = 1.5
 #: every figure of a run page, by its ``data-kind`` (per channel ones end in ``-<channel>``)
@@ -170,7 +168,9 @@ class _Run:
         target = self.spec.get("target", {}) or {}
         tname = (_basename(target["file"]) if target.get("file")
                  else f"preset {target['preset']}" if target.get("preset") else "target.csv")
-        method = self.summary.get("method") or (self.spec.get("law") or {}).get("name") or "?"
+        from .runner import summary_law
+
+        method = summary_law(self.summary) or (self.spec.get("law") or {}).get("name") or "?"
         if row is not None:     # a campaign case: the campaign's names of plant, target and method
             fmu = f"{row['plant']} ({fmu})"
             tname = f"{row['target']} ({tname})"
@@ -179,7 +179,7 @@ class _Run:
         self.plant, self.target_name, self.method = fmu, tname, method
         self.title = f"plant {fmu} · target {tname} · method {method}"
         thr = self.summary.get("threshold_db", (self.spec.get("stop") or {}).get("threshold_db"))
-        self.threshold = DEFAULT_THRESHOLD_DB if thr is None else float(thr)
+        self.threshold = _default_threshold_db() if thr is None else float(thr)
         self.best = self.summary.get("best_iteration")
 
     def model(self):
@@ -591,7 +591,7 @@ def _cell(v):
 
 
 def _acceptance_parts(acc) -> list:
-    """summary.json's acceptance verdict (:func:`dfid_fmi.spec.execute`): the rule, and per criterion and
+    """summary.json's acceptance verdict (:func:`dfid_fmi.runner.execute`): the rule, and per criterion and
     channel the value and whether it passes."""
     import pandas as pd
 
@@ -778,10 +778,17 @@ def _campaign_toml(folder) -> dict:
         return {}
 
 
+def _default_threshold_db() -> float:
+    """The threshold line drawn when the folder does not say which one was used: the stop rule's default."""
+    from .iterate.stopping import StopRule
+
+    return StopRule().threshold_db
+
+
 def _campaign_threshold_db(folder):
-    """The campaign's threshold from its ``campaign.toml`` (default -40 dB)."""
-    thr = _campaign_toml(folder).get("campaign", {}).get("threshold_db", DEFAULT_THRESHOLD_DB)
-    return thr if thr is not None else DEFAULT_THRESHOLD_DB
+    """The campaign's threshold from its ``campaign.toml`` (default: the stop rule's)."""
+    thr = _campaign_toml(folder).get("campaign", {}).get("threshold_db")
+    return thr if thr is not None else _default_threshold_db()
 
 
 def _nee_histories(folder, ok, name) -> str:

@@ -314,19 +314,20 @@ class RunFolder:
         return LinearModel.load(path) if path.is_file() else None
 
     def commit(self, it: int, drive, response, best, *, time, inputs, outputs, plays=None) -> None:
-        """Put test ``it`` on disk (its drive and response, the best drive so far), then record it as done."""
+        """Put test ``it`` on disk (its drive and response, the :class:`~dfid_fmi.iterate.loop.Best` test so far),
+        then record it as done."""
         from .io import write_timeseries_csv
 
         self.tests.mkdir(exist_ok=True)
         self._save_test(f"drive_{it:04d}.npy", drive)
         self._save_test(f"response_{it:04d}.npy", response)
-        self._best_unwritten = self._best_unwritten or best[1] == it
+        self._best_unwritten = self._best_unwritten or best.iteration == it
         now = _time.monotonic()
         if self._best_unwritten and now - self._csv_at >= CSV_INTERVAL_S:
-            write_timeseries_csv(self.path / "drive.csv", time, best[2], inputs)
-            write_timeseries_csv(self.path / "response.csv", time, best[3], outputs)
+            write_timeseries_csv(self.path / "drive.csv", time, best.drive, inputs)
+            write_timeseries_csv(self.path / "response.csv", time, best.response, outputs)
             self._best_unwritten, self._csv_at = False, now
-        self.state.update(completed_tests=it + 1, best_iteration=int(best[1]), best_nee_db=float(best[0]))
+        self.state.update(completed_tests=it + 1, best_iteration=int(best.iteration), best_nee_db=float(best.nee_db))
         if plays is not None:
             self.state["rig_plays"] = int(plays)
         self._write_state()

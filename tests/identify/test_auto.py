@@ -91,7 +91,8 @@ def test_identification_measures_the_mean_a_rectifying_plant_makes(tmp_path):
     (measured −15 dB), which the linear model cannot predict; a linear plant does not (measured −81 dB). The
     figure is kept when the model is saved."""
     from dfid_fmi.identify import LinearModel
-    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.runner import identify_model
+    from dfid_fmi.spec import IdentificationSpec
     from dfid_fmi.zoo import zoo_rig, zoo_targets
 
     got = {}

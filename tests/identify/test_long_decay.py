@@ -15,7 +15,8 @@ from dfid_fmi.identify.auto import _pulse_decay, model_for_target
 from dfid_fmi.iterate import DEFAULT_LAW, make_law, run_dfid
 from dfid_fmi.rig import PythonRig
 from dfid_fmi.rig.python_plants import linear_plant
-from dfid_fmi.spec import IdentificationSpec, _model_for
+from dfid_fmi.runner import _model_for
+from dfid_fmi.spec import IdentificationSpec
 
 F0, ZETA = 0.9, 0.01
 

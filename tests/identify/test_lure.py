@@ -18,7 +18,8 @@ def _identified(name, kind):
     """A zoo plant identified as `dfid run` does for its 10 s target, its identification record, and a fresh
     excitation's record."""
     from dfid_fmi.identify.narx import identification_data
-    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.runner import identify_model
+    from dfid_fmi.spec import IdentificationSpec
     from dfid_fmi.zoo import zoo_rig, zoo_targets
 
     rig = zoo_rig(name)
@@ -109,7 +110,8 @@ def test_an_implicit_rate_predicts_a_sticking_friction_carriage_where_the_explic
     """The zoo's friction carriage (Coulomb + Stribeck, smoothed over 1 mm/s), identified as `dfid run` does,
     judged on the target's own drive (out of sample, at the target's level)."""
     from dfid_fmi.identify.narx import identification_data
-    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.runner import identify_model
+    from dfid_fmi.spec import IdentificationSpec
     from dfid_fmi.zoo import zoo_rig, zoo_targets
 
     rig = zoo_rig("friction")
@@ -154,7 +156,8 @@ def test_errors_name_the_setting():
 def test_several_channels_predict_a_coupled_plant_with_stiffening_corners_far_better_than_the_linear_model():
     """The zoo's beam on two actuators (cubic corner springs, coupled): the forces enter where the drives do."""
     from dfid_fmi.identify.narx import identification_data
-    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.runner import identify_model
+    from dfid_fmi.spec import IdentificationSpec
     from dfid_fmi.zoo import zoo_rig, zoo_targets
 
     rig = zoo_rig("coupled-2x2")

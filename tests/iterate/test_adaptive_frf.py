@@ -47,7 +47,8 @@ def test_bad_update_option():
 def test_the_windowed_anderson_acceleration_saves_tests_on_a_nonlinear_plant():
     """Quarter car on a pad (bump stop, asymmetric damper), identified as `dfid run` does: with the
     acceleration (default depth 5) fewer tests to -40 dB than the secant update alone (measured 6 vs 11)."""
-    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.runner import identify_model
+    from dfid_fmi.spec import IdentificationSpec
     from dfid_fmi.zoo import zoo_rig, zoo_targets
 
     rig = zoo_rig("quarter-car-pad")

@@ -11,7 +11,8 @@ from dfid_fmi.iterate import AdaptiveInverseFRF, LureModelIteration, make_law, r
 
 
 def _cell(name, kind="paper-like", duration_s=10.0):
-    from dfid_fmi.spec import IdentificationSpec, identify_model
+    from dfid_fmi.runner import identify_model
+    from dfid_fmi.spec import IdentificationSpec
     from dfid_fmi.zoo import zoo_rig, zoo_targets
 
     rig = zoo_rig(name)

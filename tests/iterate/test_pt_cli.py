@@ -31,7 +31,8 @@ def _paper_study_count(tmp_path, target) -> int:
     identification (the quick settings: LMS FIR of 1000 taps, 20 s of 0-40 Hz noise at 2500 N rms, 10 epochs),
     its law and its stop rule, through the study's own run function."""
     from dfid_fmi.experiments import paper
-    from dfid_fmi.spec import PlantSpec, open_rig
+    from dfid_fmi.runner import open_rig
+    from dfid_fmi.spec import PlantSpec
 
     st = paper._Settings(**paper.QUICK)
     assert st.duration_s == DURATION_S

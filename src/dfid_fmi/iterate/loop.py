@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -18,7 +20,16 @@ from .limits import DriveLimits
 from .slices import slice_mask
 from .stopping import Rollback, StopRule
 
-__all__ = ["run_dfid", "DfidResult", "ramp_levels"]
+__all__ = ["run_dfid", "DfidResult", "Best", "ramp_levels"]
+
+
+class Best(NamedTuple):
+    """The best test so far: what a rollback returns to and a run folder keeps as ``drive.csv``."""
+
+    nee_db: float
+    iteration: int
+    drive: np.ndarray
+    response: np.ndarray
 
 
 @dataclass
@@ -57,7 +68,7 @@ class DfidResult:
     outputs: tuple = ()
     step_size: float = 1.0
     start_time: float = 0.0
-    threshold_db: float = -40.0
+    threshold_db: float = StopRule.threshold_db
     law: dict = field(default_factory=dict)
     responses: list = field(default_factory=list)
     drives: list = field(default_factory=list)
@@ -212,7 +223,7 @@ class _Kept:
             store.append(np.load(path, mmap_mode="r"))
 
 
-class _Run:
+class _RunState:
     """The state of one DFID run (the workspace): the rig drives it, one physical test at a time."""
 
     def __init__(self, rig, target, law, drive, *, stop, rollback, mask, limits, log, kept, progress,
@@ -227,7 +238,7 @@ class _Run:
         self.stop, self.rollback, self.mask, self.limits = stop, rollback, mask, limits
         self.log, self.kept, self.progress = log, kept, progress
         self.drive, self.clip_info = self.project(drive)
-        self.best = None            # (nee, iteration, drive, response)
+        self.best: Best | None = None
         self.step_used = 0.0
         self.events = [INITIAL]
         self.it = 0
@@ -251,17 +262,17 @@ class _Run:
             result = self.result()
             self.log.write()
             raise DfidAborted(f"the rig failed at iteration {self.it}: {exc}; the best drive so far (iteration "
-                              f"{self.best[1]}, NEE {self.best[0]:.2f} dB) is in .result", result) from exc
+                              f"{self.best.iteration}, NEE {self.best.nee_db:.2f} dB) is in .result", result) from exc
         error = self.target - response
         e2 = np.sum(error * error, axis=0)
         nee = self.log.nee_db(e2)
-        if self.rollback.triggered(nee, None if self.best is None else self.best[0]):
+        if self.rollback.triggered(nee, None if self.best is None else self.best.nee_db):
             self.events.append(ROLLBACK)
         self.log.add(self.it, self.drive, response, error, e2, step=self.step_used,
                      wall_s=time.perf_counter() - t0, events=self.events, clip_info=self.clip_info)
         self.kept.add(self.it, self.drive, response)
-        if self.best is None or nee < self.best[0]:
-            self.best = (nee, self.it, self.drive, response.copy())   # the loop never changes a drive in place
+        if self.best is None or nee < self.best.nee_db:
+            self.best = Best(nee, self.it, self.drive, response.copy())   # the loop never changes a drive in place
         self.last = (self.drive, response)
         if self.abort is not None:
             hit = self.abort.violation(response, self.rig.outputs, self._time())
@@ -364,8 +375,8 @@ class _Run:
                 self.log.add_event(STALLED)
                 return False
             self.law.rejected(self.drive, error)
-            self.drive = self.best[2].copy()
-            error = self.target - self.best[3]
+            self.drive = self.best.drive.copy()
+            error = self.target - self.best.response
             self.events = [STEP_HALVED]
         elif self.law.scale < 1.0 and self.law.scale_recovers:
             self.law.scale = min(1.0, 2.0 * self.law.scale)
@@ -407,18 +418,38 @@ class _Run:
                           events=[list(e) for e in self.log.events], stop_message=self.stop_message)
 
 
-def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_db: float = -40.0,
-             max_iter: int = 50, slices=None, slice_taper_s: float = 0.2, rollback_margin_db: float = 1.0,
-             min_scale: float = 1e-3, channel_weights=None, stop_rule: str = "total", threshold_on: str = "nee_dyn",
-             limits=None, damage_exponent: float | None = 5.0, damage_band=None, patience: int | None = None,
-             min_improvement_db: float = 0.1, keep_responses: bool = False, keep_dir=None, log_path=None,
-             progress=None, stop: StopRule | None = None, rollback: Rollback | None = None, abort=None,
-             on_test=None, ramp=None, srs_damping: float | None = None) -> DfidResult:
+#: run_dfid's keywords of one release ago: the StopRule and Rollback fields they set
+_STOP_KEYWORDS = {"threshold_db": "threshold_db", "threshold_on": "threshold_on", "stop_rule": "rule",
+                  "max_iter": "max_iter", "damage_band": "damage_band", "patience": "patience",
+                  "min_improvement_db": "min_improvement_db"}
+_ROLLBACK_KEYWORDS = {"rollback_margin_db": "margin_db", "min_scale": "min_scale"}
+
+
+def _rules(stop, rollback, legacy: dict) -> tuple[StopRule, Rollback]:
+    """The stop rule and rollback, from ``stop``/``rollback`` or from the deprecated keywords of their fields."""
+    unknown = sorted(set(legacy) - set(_STOP_KEYWORDS) - set(_ROLLBACK_KEYWORDS))
+    if unknown:
+        raise TypeError(f"run_dfid() got an unexpected keyword argument {unknown[0]!r}")
+    if legacy:
+        warnings.warn(f"run_dfid({', '.join(f'{k}=' for k in legacy)}...) is deprecated: pass stop=StopRule(...) and "
+                      "rollback=Rollback(...) (dfid_fmi.iterate.stopping)", DeprecationWarning, stacklevel=3)
+    if stop is None:
+        stop = StopRule(**{_STOP_KEYWORDS[k]: v for k, v in legacy.items() if k in _STOP_KEYWORDS})
+    if rollback is None:
+        rollback = Rollback(**{_ROLLBACK_KEYWORDS[k]: v for k, v in legacy.items() if k in _ROLLBACK_KEYWORDS})
+    return stop, rollback
+
+
+def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, stop: StopRule | None = None,
+             rollback: Rollback | None = None, slices=None, slice_taper_s: float = 0.2, channel_weights=None,
+             limits=None, damage_exponent: float | None = 5.0, keep_responses: bool = False, keep_dir=None,
+             log_path=None, progress=None, abort=None, on_test=None, ramp=None, srs_damping: float | None = None,
+             **deprecated) -> DfidResult:
     """Iterate a drive on a rig until the response matches the target.
 
-    Each iteration is one physical test: play the drive, compute ``e = d − y``, log, stop at the
-    threshold or ``max_iter``, otherwise ask the law for a correction and apply it (inside the
-    time slices only, if given). Iteration 0 plays ``drive0`` (zeros: the operating point).
+    Each iteration is one physical test: play the drive, compute ``e = d − y``, log, stop when the
+    stop rule passes or at ``max_iter``, otherwise ask the law for a correction and apply it (inside
+    the time slices only, if given). Iteration 0 plays ``drive0`` (zeros: the operating point).
 
     Parameters
     ----------
@@ -432,11 +463,10 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
         The linear model the law runs on.
     drive0 : array_like (K, M), optional
         Initial drive.
-    threshold_db, threshold_on, stop_rule, max_iter, damage_band, patience, min_improvement_db
-        The stop rule, :class:`~dfid_fmi.iterate.stopping.StopRule` (``stop`` replaces them).
-        ``patience`` defaults to 5 when ``limits`` are given.
-    rollback_margin_db, min_scale
-        The rollback, :class:`~dfid_fmi.iterate.stopping.Rollback` (``rollback`` replaces them).
+    stop : StopRule, optional
+        When the loop stops (default ``StopRule()``); its ``patience`` defaults to 5 when ``limits`` are given.
+    rollback : Rollback, optional
+        When a test made things worse (default ``Rollback()``).
     slices : sequence of (t0, t1), optional
         Adapt only inside these intervals [s] (half-cosine edges of ``slice_taper_s``); outside
         them the drive stays bit-identical.
@@ -453,8 +483,6 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
         Rewrite this CSV after every test, so the log survives a crash.
     progress : bool, optional
         One line per iteration on stderr (default: when stderr is a terminal).
-    stop, rollback : StopRule, Rollback, optional
-        Replace the keyword settings above.
     abort : ResponseLimits, optional
         A test whose response leaves these limits ends the run (logged, event ``response limit``);
         a drive whose response the model predicts to leave them is not played.
@@ -467,9 +495,12 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     srs_damping : float, optional
         Also log the shock-response-spectrum error at this damping ratio (e.g. 0.05).
     on_test : callable, optional
-        ``on_test(iteration, drive, response, best)`` after every logged test, with ``best`` =
-        (NEE [dB], iteration, drive, response) of the best test so far: where a run folder puts
-        each test on disk before the next one is played.
+        ``on_test(iteration, drive, response, best)`` after every logged test, with ``best`` the
+        :class:`Best` test so far: where a run folder puts each test on disk before the next one is played.
+    **deprecated
+        ``threshold_db``, ``threshold_on``, ``stop_rule``, ``max_iter``, ``damage_band``, ``patience``,
+        ``min_improvement_db``, ``rollback_margin_db``, ``min_scale``: the fields of ``stop`` and
+        ``rollback`` of the previous release (a DeprecationWarning; ignored when ``stop`` / ``rollback`` is given).
 
     Returns
     -------
@@ -485,9 +516,19 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
         Ctrl-C (KeyboardInterrupt); ``.result`` holds the result up to the last completed test
         (None before the first).
     """
+    stop, rollback = _rules(stop, rollback, deprecated)
+    run = _start(rig, target, law, model=model, drive0=drive0, stop=stop, rollback=rollback, slices=slices,
+                 slice_taper_s=slice_taper_s, channel_weights=channel_weights, limits=limits,
+                 damage_exponent=damage_exponent, keep_responses=keep_responses, keep_dir=keep_dir,
+                 log_path=log_path, progress=progress, abort=abort, on_test=on_test, ramp=ramp,
+                 srs_damping=srs_damping)
+    return _iterate(run)
+
+
+def _start(rig, target, law, *, model, drive0, stop, rollback, slices, slice_taper_s, channel_weights, limits,
+           damage_exponent, keep_responses, keep_dir, log_path, progress, abort, on_test, ramp, srs_damping) -> _RunState:
+    """The checked inputs of a run, its log, and the law set up: the run before its first test."""
     target = _as_target(rig, target)
-    stop = stop or StopRule(threshold_db=threshold_db, threshold_on=threshold_on, rule=stop_rule, max_iter=max_iter,
-                            damage_band=damage_band, patience=patience, min_improvement_db=min_improvement_db)
     if stop.damage_band is not None and damage_exponent is None:
         raise DfidConfigError("damage_band needs damage_exponent", field="damage_band")
     limits = DriveLimits.with_declared(limits if limits is not None and limits.active() else None, rig)
@@ -499,9 +540,8 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     _check_model(model, rig)
     law.scale = 1.0
     law.setup(model, target, mask)
-    run = _Run(rig, target, law, _as_drive0(drive0, target.shape[0], len(rig.inputs)),
-               stop=stop if limits is None else stop.with_default_patience(5),
-               rollback=rollback or Rollback(margin_db=rollback_margin_db, min_scale=min_scale), mask=mask,
+    run = _RunState(rig, target, law, _as_drive0(drive0, target.shape[0], len(rig.inputs)),
+               stop=stop if limits is None else stop.with_default_patience(5), rollback=rollback, mask=mask,
                limits=limits, log=log, kept=_Kept(keep_responses, keep_dir if keep_responses else None),
                progress=sys.stderr.isatty() if progress is None else progress, abort=abort, model=model,
                on_test=on_test, levels_db=ramp_levels(ramp))
@@ -509,6 +549,11 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
         run.enter_level(run.levels_db[0])
     if abort is not None:
         abort.check_names(rig.outputs)
+    return run
+
+
+def _iterate(run: _RunState) -> DfidResult:
+    """Play, judge and correct until the run ends; its result (also on Ctrl-C, in the exception)."""
     try:
         while True:
             error = run.play()
@@ -518,9 +563,9 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, threshold_
     except KeyboardInterrupt:
         if run.best is None:
             raise DfidInterrupted("interrupted before the first test was completed", None) from None
-        log.write()
-        nee, best_it = run.best[0], run.best[1]
-        raise DfidInterrupted(f"interrupted after iteration {len(log.rows) - 1}; "
-                              f"best drive: iteration {best_it}, NEE {nee:.2f} dB", run.result()) from None
-    log.write()
+        run.log.write()
+        raise DfidInterrupted(f"interrupted after iteration {len(run.log.rows) - 1}; "
+                              f"best drive: iteration {run.best.iteration}, NEE {run.best.nee_db:.2f} dB",
+                              run.result()) from None
+    run.log.write()
     return run.result()
