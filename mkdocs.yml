@@ -43,6 +43,7 @@ nav:
       - identify: api/identify.md
       - iterate: api/iterate.md
       - spec: api/spec.md
+      - runner: api/runner.md
       - campaign: api/campaign.md
       - external: api/external.md
       - runfolder: api/runfolder.md

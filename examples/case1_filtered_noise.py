@@ -15,6 +15,7 @@ import pandas as pd
 import dfid_fmi
 from dfid_fmi.identify import identify
 from dfid_fmi.iterate import InverseFIR, InverseFRF, PTFxLMS, run_dfid
+from dfid_fmi.iterate.stopping import StopRule
 from dfid_fmi.report import markdown_table
 from dfid_fmi.targets import filtered_noise_target
 
@@ -37,7 +38,7 @@ def main():
                     ("inverse-frf", InverseFRF(1.0)))
             for name, law in laws:
                 t0 = time.perf_counter()
-                res = run_dfid(rig, target, law, model=model, max_iter=args.max_iter)
+                res = run_dfid(rig, target, law, model=model, stop=StopRule(max_iter=args.max_iter))
                 rows.append({"plant": plant, "method": name, "model NEE [dB]": round(model.quality["fresh"], 1),
                              "iterations to -40 dB": (res.iterations_to_threshold if res.converged
                                                       else f"not in {len(res.log) - 1}"),

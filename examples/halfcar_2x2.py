@@ -21,6 +21,7 @@ import pandas as pd  # noqa: E402
 import dfid_fmi  # noqa: E402
 from dfid_fmi.identify import identify  # noqa: E402
 from dfid_fmi.iterate import InverseFRF, PTFxLMS, run_dfid  # noqa: E402
+from dfid_fmi.iterate.stopping import StopRule  # noqa: E402
 from dfid_fmi.report import markdown_table  # noqa: E402
 from dfid_fmi.targets import preset_target  # noqa: E402
 
@@ -74,7 +75,7 @@ def main():
             for name, law in (("pt-fxlms", PTFxLMS(1.0)), ("inverse-frf (Tikhonov)", InverseFRF(1.0)),
                               ("inverse-frf (SVD)", InverseFRF(1.0, regularization="svd"))):
                 t0 = time.perf_counter()
-                res = run_dfid(rig, target, law, model=model, max_iter=args.max_iter, stop_rule="every")
+                res = run_dfid(rig, target, law, model=model, stop=StopRule(max_iter=args.max_iter, rule="every"))
                 i = res.iterations_to_threshold
                 best = res.log.iloc[res.best_iteration]
                 rows.append({"plant": plant, "method": name, "model NEE [dB]": round(model.quality["fresh"], 1),

@@ -536,18 +536,26 @@ def _add_fmu_parser(sub):
 
 def _add_identify_parser(sub):
     from .identify import METHODS
+    from .spec import GIVEN_LEVEL_BAND_HZ, GIVEN_LEVEL_DURATION_S, GIVEN_LEVEL_N_TAPS, IdentificationSpec
+
+    ident = IdentificationSpec()
 
     idp = sub.add_parser("identify", help="identify a linear FIR model of an FMU rig")
     _add_plant_options(idp, "all outputs")
     idp.add_argument("--method", default="lms", choices=list(METHODS))
     idp.add_argument("--rms", type=float, help="excitation RMS in the input's units (required but for linearize)")
-    idp.add_argument("--band", default="0:40", help="excitation band LOW:HIGH in Hz (default 0:40)")
-    idp.add_argument("--duration", type=float, default=60.0, help="excitation length in s (default 60)")
-    idp.add_argument("--seed", type=int, default=0, help="excitation seed (default 0; fresh data uses seed+1)")
-    idp.add_argument("--taps", type=int, default=1000, help="FIR length (default 1000)")
-    idp.add_argument("--epochs", type=int, default=100, help="LMS epochs (default 100)")
-    idp.add_argument("--mu", type=float, default=0.5, help="LMS initial normalized step (default 0.5)")
-    idp.add_argument("--nperseg", type=int, default=8192, help="Welch segment for h1/h2/hv (default 8192)")
+    band = ":".join(f"{f:g}" for f in GIVEN_LEVEL_BAND_HZ)
+    idp.add_argument("--band", default=band, help=f"excitation band LOW:HIGH in Hz (default {band})")
+    idp.add_argument("--duration", type=float, default=GIVEN_LEVEL_DURATION_S,
+                     help=f"excitation length in s (default {GIVEN_LEVEL_DURATION_S:g})")
+    idp.add_argument("--seed", type=int, default=ident.seed,
+                     help=f"excitation seed (default {ident.seed}; fresh data uses seed+1)")
+    idp.add_argument("--taps", type=int, default=GIVEN_LEVEL_N_TAPS, help=f"FIR length (default {GIVEN_LEVEL_N_TAPS})")
+    idp.add_argument("--epochs", type=int, default=ident.epochs, help=f"LMS epochs (default {ident.epochs})")
+    idp.add_argument("--mu", type=float, default=ident.mu_n,
+                     help=f"LMS initial normalized step (default {ident.mu_n:g})")
+    idp.add_argument("--nperseg", type=int, default=ident.nperseg,
+                     help=f"Welch segment for h1/h2/hv (default {ident.nperseg})")
     idp.add_argument("--drive", help="CSV drive (time + input column) to rate the model on as well")
     idp.add_argument("--out", required=True, help="model file to write (.npz)")
     idp.add_argument("--plot", action="store_true", help="also write a PNG of the model next to --out")

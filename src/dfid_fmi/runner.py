@@ -19,7 +19,8 @@ import numpy as np
 from .errors import DfidConfigError
 from .iterate.log import PREDICTED_LIMIT, RESPONSE_LIMIT
 from .rig.replay import ReplayRig
-from .spec import IdentificationSpec, PlantSpec, RunSpec, TargetSpec
+from .spec import (GIVEN_LEVEL_BAND_HZ, GIVEN_LEVEL_DURATION_S, GIVEN_LEVEL_N_TAPS, IdentificationSpec, PlantSpec,
+                   RunSpec, TargetSpec)
 
 __all__ = ["execute", "RunOutcome", "open_rig", "load_target", "identify_model", "with_noise", "check_target",
            "loop_status", "run_summary", "summary_law", "write_summary", "write_json"]
@@ -62,9 +63,9 @@ def identify_model(spec: IdentificationSpec, rig, target, *, progress: bool = Tr
         return model_for_target(rig, target, method=spec.method, duration_s=spec.duration_s, seed=spec.seed,
                                 n_taps=spec.n_taps, progress=progress, budget_s=spec.budget_s, limits=limits,
                                 excitation=spec.excitation)
-    return identify(rig, spec.method, rms=spec.rms, band_hz=spec.band_hz or (0.0, 40.0),
-                    duration_s=60.0 if spec.duration_s is None else spec.duration_s,
-                    n_taps=spec.n_taps or 1000, epochs=spec.epochs, mu_n=spec.mu_n, nperseg=spec.nperseg,
+    return identify(rig, spec.method, rms=spec.rms, band_hz=spec.band_hz or GIVEN_LEVEL_BAND_HZ,
+                    duration_s=GIVEN_LEVEL_DURATION_S if spec.duration_s is None else spec.duration_s,
+                    n_taps=spec.n_taps or GIVEN_LEVEL_N_TAPS, epochs=spec.epochs, mu_n=spec.mu_n, nperseg=spec.nperseg,
                     seed=spec.seed, progress=progress)
 
 

@@ -280,6 +280,13 @@ class TargetSpec:
 
 # --------------------------------------------------------------------------- identification
 
+#: a given-level identification's band [Hz], length [s] and FIR length when the spec leaves them out
+#: (``dfid identify``'s defaults too); a target-derived one derives all three from the target
+GIVEN_LEVEL_BAND_HZ = (0.0, 40.0)
+GIVEN_LEVEL_DURATION_S = 60.0
+GIVEN_LEVEL_N_TAPS = 1000
+
+
 @dataclass(frozen=True)
 class IdentificationSpec:
     """How the linear model is identified when none is given.
@@ -293,10 +300,10 @@ class IdentificationSpec:
         derived from the target (:func:`~dfid_fmi.identify.auto.model_for_target`), as
         ``dfid run`` does.
     band_hz : (float, float), optional
-        Excitation band [Hz] with a given ``rms`` (default 0–40 Hz).
+        Excitation band [Hz] with a given ``rms`` (default :data:`GIVEN_LEVEL_BAND_HZ`).
     duration_s : float, optional
-        Excitation length [s] (default: 60 s with a given ``rms``; derived from the target,
-        whatever fits ``budget_s`` of rig time).
+        Excitation length [s] (default: :data:`GIVEN_LEVEL_DURATION_S` with a given ``rms``; derived
+        from the target, whatever fits ``budget_s`` of rig time).
     budget_s : float, optional
         Rig time [s] a target-derived identification may take (probe, pilot, excitation, validation);
         default :data:`~dfid_fmi.identify.auto.BUDGET_PER_INPUT_S` per input.
@@ -306,7 +313,7 @@ class IdentificationSpec:
         estimated through a low-level white pilot, or (``"auto"``, default) white unless its level would
         overdrive the rig (:func:`~dfid_fmi.identify.auto.model_for_target`).
     n_taps : int, optional
-        FIR length (default: from the pulse response when derived, else 1000).
+        FIR length (default: from the pulse response when derived, else :data:`GIVEN_LEVEL_N_TAPS`).
     epochs, mu_n, nperseg, seed
         LMS epochs and step, Welch segment of the FRF methods, excitation seed.
     """

@@ -498,9 +498,8 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, stop: Stop
         ``on_test(iteration, drive, response, best)`` after every logged test, with ``best`` the
         :class:`Best` test so far: where a run folder puts each test on disk before the next one is played.
     **deprecated
-        ``threshold_db``, ``threshold_on``, ``stop_rule``, ``max_iter``, ``damage_band``, ``patience``,
-        ``min_improvement_db``, ``rollback_margin_db``, ``min_scale``: the fields of ``stop`` and
-        ``rollback`` of the previous release (a DeprecationWarning; ignored when ``stop`` / ``rollback`` is given).
+        The previous release's keywords for the fields of ``stop`` and ``rollback`` (``max_iter``,
+        ``threshold_db``, ``rollback_margin_db``, ...): a DeprecationWarning; ignored beside ``stop`` / ``rollback``.
 
     Returns
     -------
@@ -517,15 +516,12 @@ def run_dfid(rig, target, law: UpdateLaw, *, model=None, drive0=None, stop: Stop
         (None before the first).
     """
     stop, rollback = _rules(stop, rollback, deprecated)
-    run = _start(rig, target, law, model=model, drive0=drive0, stop=stop, rollback=rollback, slices=slices,
-                 slice_taper_s=slice_taper_s, channel_weights=channel_weights, limits=limits,
-                 damage_exponent=damage_exponent, keep_responses=keep_responses, keep_dir=keep_dir,
-                 log_path=log_path, progress=progress, abort=abort, on_test=on_test, ramp=ramp,
-                 srs_damping=srs_damping)
-    return _iterate(run)
+    return _iterate(_start(rig, target, law, model, drive0, stop, rollback, slices, slice_taper_s, channel_weights,
+                           limits, damage_exponent, keep_responses, keep_dir, log_path, progress, abort, on_test, ramp,
+                           srs_damping))
 
 
-def _start(rig, target, law, *, model, drive0, stop, rollback, slices, slice_taper_s, channel_weights, limits,
+def _start(rig, target, law, model, drive0, stop, rollback, slices, slice_taper_s, channel_weights, limits,
            damage_exponent, keep_responses, keep_dir, log_path, progress, abort, on_test, ramp, srs_damping) -> _RunState:
     """The checked inputs of a run, its log, and the law set up: the run before its first test."""
     target = _as_target(rig, target)
