@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from dfid_fmi._progress import LINE_CHARS, say, slow_step
+from dfid_fmi.progress import LINE_CHARS, say, slow_step
 
 LONG = ("identify: under the excitation the response's mean is off the linear model's prediction on y by -19.8 dB "
         "re its RMS: the plant likely rectifies (an asymmetric damper, jacking) and makes part of its mean from the "

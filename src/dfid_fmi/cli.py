@@ -177,7 +177,7 @@ def _cmd_identify(args) -> int:
     _print_model(model, out, args.drive)
     fresh = model.quality.get("fresh")
     if fresh is not None and fresh > -10.0:
-        from ._progress import say
+        from .progress import say
 
         say(f"dfid: warning: the model predicts fresh data to only {fresh:.1f} dB NEE: the rig is far from linear at "
             f"--rms {args.rms:g} (or the excitation misses it); try a level near the drive's, or let dfid run "
@@ -823,7 +823,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     if not issubclass(category, DfidWarning):   # what Python's own showwarning writes
         (sys.stderr if file is None else file).write(warnings.formatwarning(message, category, filename, lineno, line))
         return
-    from ._progress import say
+    from .progress import say
 
     say(f"dfid: warning: {message}", file=sys.stderr if file is None else file)
 

@@ -22,6 +22,7 @@ __all__ = [
     "DriveError",
     "TimeSeriesError",
     "StepError",
+    "RigCommandError",
     "DivergenceError",
     "ExcitationError",
     "DfidAborted",
@@ -241,3 +242,22 @@ class StepSizeWarning(DfidWarning):
 class TargetTimeWarning(DfidWarning):
     """A target's time column does not start at 0: the run plays its first row at t = 0, and every
     file the run writes (``target.csv``, drives, responses) starts at 0."""
+
+
+class RigCommandError(StepError):
+    """The rig command failed on a test (not started, non-zero exit, no or malformed response, timeout).
+
+    Attributes
+    ----------
+    test : int
+        The test (iteration) being played.
+    drive : numpy.ndarray
+        The drive it was asked to play (to be played again, or by hand).
+    (and those of :class:`StepError`; ``status`` is ``"not started"``, ``"exit N"``,
+    ``"no response"``, ``"bad response"`` or ``"timeout"``)
+    """
+
+    def __init__(self, message: str, *, test: int, drive, status: str, time: float = 0.0):
+        super().__init__(message, step=0, time=time, status=status)
+        self.test = test
+        self.drive = drive

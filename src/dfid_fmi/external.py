@@ -168,7 +168,7 @@ def _advance(folder: RunFolder, rig, *, progress: bool = True, new_record: bool 
     """Replay the recorded tests through the loop; write the next drive (rig None) or play on ``rig``."""
     from .iterate import run_dfid
     from .iterate.limits import ResponseLimits
-    from .rig.command import RigCommandError
+    from .errors import RigCommandError
     from .rig.replay import ReplayRig
     from .runner import loop_status, run_summary, write_summary
     from .spec import LawSpec

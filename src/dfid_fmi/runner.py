@@ -136,7 +136,7 @@ def _execute(spec, folder, *, rig, model, target, law, drive0, keep_responses, p
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
         if rig is None:
-            from ._progress import slow_step
+            from .progress import slow_step
 
             with slow_step(f"run: opening {spec.plant.path.name} (and checking that it plays repeatably)",
                            enabled=progress):
@@ -257,7 +257,7 @@ def _planned_bytes(spec, target, rig) -> int:
 
 
 def _write_target(out, rig, target) -> None:
-    from ._progress import slow_step
+    from .progress import slow_step
     from .io import write_timeseries_csv
 
     with slow_step(f"writing {out / 'target.csv'} ({target.shape[0]:,} rows)"):   # a long target takes a while
@@ -279,14 +279,14 @@ def _model_for(spec, rig, target, progress):
 
     if spec.model is not None:
         return LinearModel.load(spec.model)
-    from ._progress import slow_step
+    from .progress import slow_step
 
     with slow_step("identify: identifying the rig's linear model from the target (--model FILE skips it)",
                    enabled=progress):
         model = identify_model(spec.identification, rig, target, progress=progress, limits=spec.plant.drive_limits())
     fresh = model.quality.get("fresh")
     if progress and fresh is not None and fresh > -10.0:
-        from ._progress import say
+        from .progress import say
 
         say(f"identify: the linear model predicts fresh data to only {fresh:.1f} dB NEE ({_why_poor(model)}): "
               f"the {spec.law.name} law will lean on "
@@ -334,7 +334,7 @@ def _say_rectifying(spec, model) -> None:
     if spec.law.name == "lure-model":
         what = ("lure-model's Lur'e model makes such a mean from the motion, and it is used when it predicts the "
                 "identification record 10 dB better than the linear model; otherwise " + what)
-    from ._progress import say
+    from .progress import say
 
     say(f"identify: under the excitation the response's mean is off the linear model's prediction on {where}: "
         f"the plant likely rectifies (an asymmetric damper, jacking) and makes part of its mean from the motion; "

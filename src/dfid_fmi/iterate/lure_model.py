@@ -234,7 +234,7 @@ class LureModelIteration(UpdateLaw):
     progress = False
 
     def _fit(self, records):
-        from .._progress import slow_step
+        from ..progress import slow_step
         from ..identify.lure import fit_lure
 
         model = self.model
@@ -276,7 +276,7 @@ class LureModelIteration(UpdateLaw):
     def _solve(self, goal, u0):
         """Offline adaptive-frf iteration on the Lur'e model towards ``goal`` (K, P), from ``u0`` (K, M):
         (best drive, NEE)."""
-        from .._progress import slow_step
+        from ..progress import slow_step
 
         with slow_step(f"lure-model: solving for the next drive on the Lur'e model ({self.inner_iter} offline "
                        "iterations at most)", enabled=self.progress):

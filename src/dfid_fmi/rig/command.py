@@ -26,7 +26,7 @@ import subprocess
 import time as _time
 from pathlib import Path
 
-from ..errors import DfidConfigError, StepError, TimeSeriesError
+from ..errors import DfidConfigError, RigCommandError, StepError, TimeSeriesError
 from .base import Rig
 
 __all__ = ["CommandRig", "RigCommandError", "default_timeout", "TIMEOUT_FACTOR", "TIMEOUT_MARGIN_S"]
@@ -43,25 +43,6 @@ def default_timeout(duration_s: float) -> float:
     """The longest a play of a drive of ``duration_s`` seconds may take by default [s]:
     ``TIMEOUT_FACTOR × duration + TIMEOUT_MARGIN_S``."""
     return TIMEOUT_FACTOR * float(duration_s) + TIMEOUT_MARGIN_S
-
-
-class RigCommandError(StepError):
-    """The rig command failed on a test (not started, non-zero exit, no or malformed response, timeout).
-
-    Attributes
-    ----------
-    test : int
-        The test (iteration) being played.
-    drive : numpy.ndarray
-        The drive it was asked to play (to be played again, or by hand).
-    (and those of :class:`~dfid_fmi.errors.StepError`; ``status`` is ``"not started"``, ``"exit N"``,
-    ``"no response"``, ``"bad response"`` or ``"timeout"``)
-    """
-
-    def __init__(self, message: str, *, test: int, drive, status: str, time: float = 0.0):
-        super().__init__(message, step=0, time=time, status=status)
-        self.test = test
-        self.drive = drive
 
 
 def _kill_group(proc: subprocess.Popen) -> None:
