@@ -44,8 +44,8 @@ FORMAT = "dfid-fmi run folder 1"
 #: every file a run writes into its folder (besides ``tests/``)
 OUTPUT_FILES = ("run.json", "state.json", "log.csv", "drive.csv", "response.csv", "target.csv", "model.npz",
                 "drive.drv", "summary.json", "report.html")
-#: the best drive's CSV files are rewritten at most this often [s] (a CSV of a long record takes ~0.1 s to
-#: write: nothing next to a physical test, but 2.5x the wall time of ``dfid paper``'s simulated tests);
+#: the best drive's CSV files are rewritten at most this often [s] (writing a long record's CSV is nothing
+#: next to a physical test, but longer than a simulated test of ``dfid paper``);
 #: the best test's drive is in tests/ at every commit, and state.json names it
 CSV_INTERVAL_S = 1.0
 #: files whose digests state.json keeps (a report checks them)

@@ -25,11 +25,9 @@ the free run chatters around zero velocity instead of sticking. With one channel
 implicit by default (``rate="implicit"``): the force over a sample depends on the mean rate over that
 sample, ``(y(t) - y(t-1))/h``, and every step solves its scalar equation for ``y(t)`` (Newton, safeguarded
 by bisection: a backward-Euler treatment of the rate terms, the position terms staying one sample back).
-Measured on the zoo's friction carriage (broadband, 10 s target, fitted on the identification record,
-judged on the target's own drive): −41.6 dB implicit, −27.5 dB explicit, −12.5 dB for the linear model;
-before the level pilot (an identification at 4 times the target's level, 20 s target, plus a record at 0.8
-times the target's drive) −33.3 and −22.0 dB, and with the basis of before (no tanh narrower than 0.1)
-−21.1 and −20.9 dB. ``rate="auto"`` fits both and keeps the better free run.
+On the zoo's friction carriage the implicit free run follows the stick-slip the explicit one chatters
+through (``benchmarks/bench_zoo.py`` writes the fits to ``benchmarks/results/``).
+``rate="auto"`` fits both and keeps the better free run.
 
 A filled-rubber mount or any article with rate-independent loss has forces that depend on the
 motion's history, not on the current state: hysteresis, which no static function describes. With
@@ -39,9 +37,8 @@ Prandtl-Ishlinskii model): ``dz = dx (1 - (β sgn(dx z) + γ)|z|)`` with ``β = 
 follows the deviation ``x`` after a reversal and saturates at ±c, at widths c = 0.03, 0.1, 0.3, 1 and
 3 RMS (:data:`HYSTERESIS_WIDTHS`), fed back through the same FIR as the static functions.
 ``hysteresis="auto"`` (the default) fits the model with and without them and keeps the better
-free run. Measured on the zoo's Bouc-Wen mount (broadband, 10 s target, fresh excitation):
-−30.0 dB with them, −18.7 without, −13.6 dB for the linear model; on the rest of the zoo the fits
-without them were kept or the counts of tests did not change.
+free run, so a plant without hysteresis keeps the model without them (the zoo's Bouc-Wen mount is
+the plant that needs them).
 
 The fit is alternating least squares in the series-parallel form (the measured output inside the
 basis), all linear solves: θ given the FIRs (M unknowns), then each FIR given the rest (a
@@ -55,10 +52,8 @@ structure is one-path, ``y = G_u * (u - F)``: ``G_u`` the P x M FIR bank, and ea
 that act where the actuators push, and depend on the article's motion anywhere: corner springs
 and dampers of a body on several actuators). Its FIR step is the block-Toeplitz least squares of
 :func:`~dfid_fmi.identify.fir.ls_fir` on the records joined by silent gaps (M·Q unknowns, solved by
-the block Levinson recursion). It takes ``n_alt=8`` alternations, not 12, chosen when that solve was
-dense and cost 2.3 s: measured on the zoo's coupled 2x2 plant, paper-like target, the free run of the
-identification record fits to −34.4 dB after 4, −43.8 after 8, against −11.4 dB for the linear model.
-The whole fit of that record now takes 5.7 s (26.9 s with the dense solve, the same fit to 0.0001 dB).
+the block Levinson recursion). It takes ``n_alt=8`` alternations: on the zoo's coupled 2x2 plant the
+free run still improves from 4 to 8 and little after, and each alternation is one FIR solve.
 """
 
 from __future__ import annotations

@@ -36,16 +36,15 @@ On top of the FRF's secant update, the step is accelerated across tests (``depth
 ‖e_k − ΔE γ‖ and the next drive is u* + L(e*), u* = u_k − ΔU γ, e* = e_k − ΔE γ. γ is fitted
 per Hann window of ``window_s`` (50 % overlap, a partition of unity) and blended in time, so the
 extrapolation follows a plant whose local gain changes along the record (end stops engaging, a
-damper in rebound). Measured on the zoo (``benchmarks/bench_zoo.py``): 82 tests over the 18
-cells; without it (``depth=0``, measured with the pairs weighted by power) three cells do not reach
-−40 dB in 15 tests.
+damper in rebound). Without it (``depth=0``) some of the zoo's cells do not reach the threshold
+within the bench's test budget (``benchmarks/bench_zoo.py``, ``benchmarks/results/zoo.md``).
 
 The step itself is solved over the record (``cg_iter`` > 0, default 10): the regularized
 frequency-domain inverse is the least-squares answer for an infinitely long record, and near the
 record's start its correction would need drive before t = 0 (it leads the error it corrects), which
-is cut off, so the error of the first second is corrected only in part at every test (measured on
-the half car: 29 % of the correction for an error in the first second falls before t = 0, and that
-second then holds most of the error; see README). The step is therefore refined by conjugate
+is cut off, so the error of the first second is corrected only in part at every test (on the half
+car much of the correction for an error in the first second falls before t = 0, and that second
+then holds most of the error). The step is therefore refined by conjugate
 gradients on ``min ‖e − Ĥ B x‖² + ε σ² ‖x‖²`` with the drive change ``B x`` confined to the record,
 the band and the fades, started from and preconditioned by the frequency-domain inverse (each
 iteration: two passes through Ĥ and the band filter and one through the preconditioner, by FFT) —
@@ -186,11 +185,10 @@ class AdaptiveInverseFRF(UpdateLaw):
     pair_weight : {"equal", "power"}
         How the ``"lsq"`` update weights the (ΔU, ΔY) pairs (default ``"equal"``): each pair scaled to unit
         mean drive-change power over the band, so Ĥ minimizes the sum of the pairs' *relative* prediction
-        errors and every test counts alike; ``"power"``: as measured, so the first drive change, 6–37 dB
-        larger than the later ones on the zoo and the MIMO cars, sets Ĥ. On a plant whose gain changes
-        with amplitude (cubic springs) the later, smaller changes around the current drive are the
-        secant the next step needs (measured: the paper-like half and full cars 4 tests instead of 5,
-        bump-stop paper-like 4 instead of 3; see README).
+        errors and every test counts alike; ``"power"``: as measured, so the first drive change, much
+        larger than the later ones, sets Ĥ. On a plant whose gain changes with amplitude (cubic springs)
+        the later, smaller changes around the current drive are the secant the next step needs, which is
+        why ``"equal"`` is the default.
     mean_gate_db : float or None
         Off by default (None). A number [dB]: the first step (before any test) leaves the error's mean
         uncorrected on an output whose identification measured a mean response the linear model does not
@@ -200,12 +198,10 @@ class AdaptiveInverseFRF(UpdateLaw):
         its mean from the motion, and the model's static gain would put a mean drive under it that the next
         tests must take back. The first test (the zero drive, unless a first drive is given) is then not
         remembered: the secant pairs and the Anderson step start from the second, which has measured the
-        mean the motion makes. Measured with −26 dB (see README): asym-damper 4/3 tests instead of 6/4, the
-        zoo's other cells the same (79 tests against 82), but the broadband half and full cars 4 tests
-        instead of 3 (the second test gains less without the first test's secant pair); on asym-damper
-        targets with a static offset a mean drive must make, 41 tests over eight targets against 39 (one of
-        them 10 instead of 6): the gate cannot tell a mean the motion makes from a static offset in the
-        same direction.
+        mean the motion makes. It helps the asymmetric damper and costs a test where the second test
+        gains less without the first test's secant pair (the broadband half and full cars), and on targets
+        with a static offset a mean drive must make it can cost tests: the gate cannot tell a mean the
+        motion makes from a static offset in the same direction. Hence off by default.
     """
 
     name = "adaptive-frf"
@@ -439,9 +435,8 @@ class AdaptiveInverseFRF(UpdateLaw):
         (W² ĤᴴĤ + λ I)⁻¹ (band weight W, λ per frequency when relaxed; the fades and the record's ends
         left out): with W = 1 it is the frequency-domain inverse, so only what the record's ends change
         is left to iterate on
-        (circulant preconditioning of Toeplitz least squares, Strang 1986, T. Chan 1988). Measured:
-        10 iterations reach what 30 plain CG iterations did on the zoo and the MIMO cars, in 50
-        instead of 120 FFT round trips."""
+        (circulant preconditioning of Toeplitz least squares, Strang 1986, T. Chan 1988), so a few
+        preconditioned iterations do the work of many plain CG iterations, in fewer FFT round trips."""
         k = error.shape[0]
         lam = self._regularization(self._sigma2())                              # scalar, or (F,) once relaxed
         per_bin = np.ndim(lam) > 0

@@ -35,11 +35,11 @@ already predicts fresh data to ``linear_ok_db``, or, with several channels, a FI
 :data:`MAX_MIMO_UNKNOWNS` (inputs x taps: beyond the sizes the Lur'e fit is measured at); ``describe()["model_stage"]``
 says which. With several channels the model is a :class:`~dfid_fmi.identify.lure.MimoLureModel` (one-path).
 
-Measured on the zoo (``benchmarks/bench_zoo.py``, tests to −40 dB broadband/paper-like against adaptive-frf's):
-asym-damper 2/1 (6/4), bouc-wen 3/4 (5/11), bump-stop paper-like 2 (4), coupled-2x2 paper-like 2 (7), friction
-1/1 (11/10), the pad quarter car 2/3 (7/6); every other cell the same (see the README's table). Each
-model-stage test costs seconds of computing on a 20 s record with one channel (the free run is O(K·Q):
-K rows, Q taps), 3–7 s on the 2x2 beam (8 alternations, each a block Levinson FIR solve and a θ solve).
+Where the model pays (the zoo's asym-damper, Bouc-Wen, bump-stop, friction and pad quarter car) it
+needs fewer tests than adaptive-frf; on every other plant it is adaptive-frf. The counts are in
+``benchmarks/results/zoo.md`` (written by ``benchmarks/bench_zoo.py``). A model-stage test costs
+computing time, not rig time: the free run is O(K·Q) (K rows, Q taps), and with several channels each of
+the fit's alternations is a block Levinson FIR solve and a θ solve.
 """
 
 from __future__ import annotations
@@ -54,9 +54,8 @@ from .base import UpdateLaw, check_step
 __all__ = ["LureModelIteration"]
 
 #: no model stage with several channels when the Lur'e fit's FIR bank has more unknowns (inputs x taps) than this.
-#: Set when its least squares was solved densely (8000 unknowns: a 510 MB matrix); the block Levinson solve has
-#: lifted that cost (2 x 3290 taps: 0.5 s instead of 4.3), but the model stage is measured only up to the zoo's
-#: 2 x 3290 and the full car's 4 inputs, and the θ step grows as records x (inputs x outputs)², so the bound stays
+#: The block Levinson FIR solve would allow more, but the model stage has been run only up to the zoo's
+#: 2 x 3290 and the full car's 4 inputs, and the θ step grows as records x (inputs x outputs)², so the bound stays.
 MAX_MIMO_UNKNOWNS = 8000
 
 
@@ -87,11 +86,9 @@ class LureModelIteration(UpdateLaw):
         8 for several).
     margin_db : float
         The model is used only while its free run predicts every record at least this much better than
-        the linear model [dB] (default 10). Measured on the zoo: where the model paid (asym-damper, bump-stop
-        paper-like, friction, the pad quarter car paper-like) it fitted the identification record 17–34 dB
-        better than the linear model; on bouc-wen broadband 6.6 dB better without the hysteresis operators
-        (a static nonlinearity does not describe hysteresis), and its first test was −5.7 dB against the
-        secant stage's −10.6; 17 dB better with them, and it took 3 tests instead of 5.
+        the linear model [dB] (default 10): where the model pays on the zoo it fits the identification
+        record far better than that, and a model that fits only a little better (a static nonlinearity on a
+        hysteretic plant) makes first tests worse than the secant stage's.
     gain_db : float
         Hand over to the secant stage for good when a model-based test gains less than this on the best
         dynamic NEE so far (the log's ``nee_dyn_db``) [dB] (default 6).
@@ -103,7 +100,7 @@ class LureModelIteration(UpdateLaw):
         (``model.quality["fresh"]`` at or below it [dB], default −30): its first step then leaves about that
         error and the secant stage finishes in a test or two, while the Lur'e model, which fits the
         identification record better even on a linear plant (its feedback path lengthens the FIR's tail),
-        was measured to cost a test there (the zoo's lightly damped plant: 2 tests instead of 1).
+        can cost a test there (the zoo's lightly damped plant).
     predict_check : bool
         Hand over when the model predicted its last test no better than the linear model (default True).
     refit : bool

@@ -41,7 +41,7 @@ __all__ = ["PTFxLMS", "pt_fxlms_batch", "pt_fxlms_per_sample", "max_gain_squared
            "EXCITED_FLOOR"]
 
 #: the identification drive's power spectrum at or above this fraction of its peak marks the band where the
-#: model's gain was measured (:func:`excited_band_hz`): 30 dB down, within two Welch bins of a brick-wall band's
+#: model's gain is known (:func:`excited_band_hz`): 30 dB down, within two Welch bins of a brick-wall band's
 #: edge
 EXCITED_FLOOR = 1e-3
 

@@ -121,8 +121,8 @@ def _stage_times(t_row, t_end, s, n_sub, dt):
 # ---------------------------------------------------------------------- the set / get calls of a row
 
 # Inline helpers that call the FMU's C functions take pointers and counts only. An inline helper
-# taking arrays costs a reference-count update per array and call (numba copies its arguments),
-# 5-10 % of a row for the RK4 step; so the array work and the step's C calls stay in the loop.
+# taking arrays costs a reference-count update per array and call (numba copies its arguments), a
+# share of the row the RK4 step notices; so the array work and the step's C calls stay in the loop.
 
 @numba.njit(cache=True, inline="always")
 def _io_fmi2(f, _f32, component, group, _group32, p_row):
