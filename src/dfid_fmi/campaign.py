@@ -7,6 +7,8 @@ run`` runs one, into its own folder; a rerun skips the finished ones (keyed by a
 case definition and the contents of its input files), and an unfinished case continues from its
 last completed test (its folder is a :class:`~dfid_fmi.runfolder.RunFolder`), so a campaign killed
 at any point resumes to the same results. Every entry is validated on load, with errors naming the file, line and key.
+It stays one module because loading a campaign file and running its cases share the case list,
+its hashes and the folder layout a rerun resumes from.
 
 File format (see ``examples/campaign_paper.toml``)::
 

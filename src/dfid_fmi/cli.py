@@ -1,4 +1,8 @@
-"""The ``dfid`` command."""
+"""The ``dfid`` command.
+
+It stays one module because each subcommand's handler sits next to the parser that defines its
+options, and both are thin: the work is done by the modules they call.
+"""
 
 from __future__ import annotations
 

@@ -13,6 +13,9 @@ The libraries for MDF, TDMS, MATLAB v7.3 and UFF are optional (``pip install dfi
 reading such a file without its library raises a one-line :class:`~dfid_fmi.errors.DfidConfigError`
 naming the package.
 
+It stays one module because every reader hands its library's channels to the same collection and
+naming code (:class:`Channel`, the group-qualified names below), so a reader is a few dozen lines.
+
 Channel names
 -------------
 A channel is named as the file names it. Where the same name occurs more than once in a file

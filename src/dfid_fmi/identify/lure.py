@@ -54,6 +54,9 @@ and dampers of a body on several actuators). Its FIR step is the block-Toeplitz 
 :func:`~dfid_fmi.identify.fir.ls_fir` on the records joined by silent gaps (M·Q unknowns, solved by
 the block Levinson recursion). It takes ``n_alt=8`` alternations: on the zoo's coupled 2x2 plant the
 free run still improves from 4 to 8 and little after, and each alternation is one FIR solve.
+
+It stays one module because the one-channel and several-channel models share the basis functions,
+the free-run kernels and the alternating fit, and this description is a tenth of its length.
 """
 
 from __future__ import annotations
