@@ -86,6 +86,7 @@ def _interrupt_and_resume(target_csv, ref, folder, sig, delay):
     return first, (again.returncode, again.stdout + again.stderr)
 
 
+@pytest.mark.slow
 def test_killed_or_interrupted_runs_resume_to_the_uninterrupted_run(reference, target_csv, tmp_path):
     ref, wall = reference
     # stratified random instants: one in each of 8 equal slices of the run's wall time (every stage of the
@@ -112,6 +113,7 @@ def test_killed_or_interrupted_runs_resume_to_the_uninterrupted_run(reference, t
         _same_run(ref, tmp_path / f"k{i}")
 
 
+@pytest.mark.slow
 def test_interrupt_keeps_the_best_drive_and_says_so(reference, target_csv, tmp_path):
     ref, wall = reference
     folder = tmp_path / "int"

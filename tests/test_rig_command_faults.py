@@ -86,6 +86,7 @@ def finishes(capsys, out):
     return status
 
 
+@pytest.mark.slow
 def test_a_failing_command_is_one_line_in_the_console_script(folder, capsys):
     proc = dfid("iterate", "run", folder, "--rig-command", command("exit-at-0"))
     line = one_line_error(proc.returncode, proc.stdout, proc.stderr)
@@ -147,6 +148,7 @@ def _wait_gone(*pids, within=10.0):
     return all(map(_gone, pids))
 
 
+@pytest.mark.slow
 def test_a_hanging_command_is_killed_with_its_children_at_the_timeout(folder, tmp_path, capsys):
     pids = tmp_path / "pids.txt"
     proc = dfid("iterate", "run", folder, "--rig-command", command(f"hang:{pids}"), "--timeout", "3")

@@ -61,6 +61,7 @@ def test_identification_paths_give_a_model(n, excitation):
     assert model.quality["fresh"] < -20          # a linear plant: the model predicts it
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::UserWarning")
 @pytest.mark.parametrize("law", sorted(LAWS))
 @pytest.mark.parametrize("kind,n,excitation", [("siso", n, "auto") for n in LENGTHS] +

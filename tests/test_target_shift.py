@@ -66,6 +66,7 @@ def test_fmpy_target_is_detected_one_sample_late_on_the_feedthrough_output(plant
     assert estimate_lag(plant["rig"], plant["rig"], ["y", "a"])["message"] is None
 
 
+@pytest.mark.slow
 def test_run_says_the_shift_and_runs_better_with_it(plant, capsys):
     plain = _run(plant, "fmpy_a.csv", "plain")
     err = capsys.readouterr().err

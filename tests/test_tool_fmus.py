@@ -118,6 +118,7 @@ def test_matrix_covers_enough_fmus_and_tools():
 
 # ------------------------------------------------------------------------------ (a) repeatability
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=IDS)
 def test_two_plays_are_bit_identical(case):
     with _rig(case) as rig:
@@ -169,6 +170,7 @@ def test_matches_fmpy_simulate(case):
 
 # ------------------------------------------------------------------------------ (c) dfid run
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", [c for c in CASES if c.identify], ids=[c.id for c in CASES if c.identify])
 def test_dfid_run_converges_within_three_tests(case, tmp_path, capsys):
     from dfid_fmi.cli import main

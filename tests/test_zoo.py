@@ -38,6 +38,7 @@ def test_registry_holds_the_nine_families():
     assert ZOO["coupled-2x2"].inputs == ("F1", "F2")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_zero_drive_keeps_the_plant_at_rest(name):
     rig = zoo_rig(name, outputs="all")
@@ -57,6 +58,7 @@ def test_units_and_docs_for_every_channel_and_parameter(name):
     assert {1, 2} <= set(plant.failures)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", CLASSIC)
 def test_targets_are_reproduced_bit_exactly_by_their_drives(name):
     zp = ZOO[name]

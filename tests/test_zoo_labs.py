@@ -53,6 +53,7 @@ def test_registered_after_the_nine_with_their_own_kinds_and_steps():
     assert ZOO["road-4post"].outputs == ("zw_fl", "zw_fr", "zw_rl", "zw_rr")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", LABS)
 def test_zero_drive_keeps_the_plant_at_rest(name):
     rig = zoo_rig(name, outputs="all")
@@ -74,6 +75,7 @@ def test_units_and_docs_for_every_channel_and_parameter(name):
     assert zp.description and zp.nonlinearity and {1, 2} <= set(plant.failures)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", LABS)
 def test_targets_replay_bit_for_bit_within_the_input_range(name):
     zp = ZOO[name]

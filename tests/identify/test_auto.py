@@ -22,6 +22,7 @@ def _target(n=4000):
     return (0.01 * np.sin(2 * np.pi * 1.0 * t) * np.sin(np.pi * t / t[-1]) ** 2)[:, None]
 
 
+@pytest.mark.slow
 def test_sane_plant_gets_a_level_matching_the_target():
     model = model_for_target(_oscillator(1.0), _target(), duration_s=8.0, progress=False)
     assert 1e-3 < model.info["auto"]["rms"][0] < 1.0
@@ -66,6 +67,7 @@ def _chain(n):
     return PythonRig(linear_plant(a, b, c, inputs=[f"F{i}" for i in range(n)], outputs=[f"x{i}" for i in range(n)]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("excitation", ["test-level", "white"])
 def test_mimo_identification_keeps_four_samples_per_unknown_within_the_budget(capsys, excitation):
     """With M inputs the least-squares FIR has M·Q unknowns per output: Q is capped at a quarter of the
