@@ -32,6 +32,7 @@ def _keep_all(res):
 
 # ------------------------------------------------------------------ limits
 
+@pytest.mark.slow
 def test_limits_hold_on_every_played_drive(rig, model):
     target = filtered_noise_target(8, H, cutoff_hz=4, rms=0.02, seed=2)   # needs ~2.5 kN peaks
     free = run_dfid(rig, target, InverseFRF(1.0), model=model, max_iter=6, threshold_db=-300)

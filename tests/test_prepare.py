@@ -165,6 +165,7 @@ def edited(road):
     return prepare_target(road, detrend="mean", band=(0.5, 30.0), keep_damage=0.95)
 
 
+@pytest.mark.slow
 def test_fatigue_editing_keeps_the_damage_in_half_the_time_without_steps(road, edited):
     before = edited.before.to_numpy()
     after = edited.frame.to_numpy()
@@ -181,6 +182,7 @@ def test_fatigue_editing_keeps_the_damage_in_half_the_time_without_steps(road, e
     assert any(s <= 101.0 < e for s, e in zip(edited.cuts["start_s"], edited.cuts["end_s"]))
 
 
+@pytest.mark.slow
 def test_cut_list_round_trip(edited, tmp_path):
     edited.write(tmp_path / "t.csv", html=False)
     cuts = read_cuts(tmp_path / "t.csv")
@@ -286,6 +288,7 @@ def test_cli_errors_are_one_line_and_write_nothing(quiet_recording, tmp_path, ca
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_run_on_an_edited_target_converges(quiet_recording, tmp_path, capsys):
     from dfid_fmi.cli import main
 
@@ -301,6 +304,7 @@ def test_run_on_an_edited_target_converges(quiet_recording, tmp_path, capsys):
     assert rc == 0 and ": converged;" in text, text
 
 
+@pytest.mark.slow
 def test_campaign_target_from_a_recording(quiet_recording, tmp_path):
     from dfid_fmi.campaign import load_campaign
     from dfid_fmi.errors import CampaignError

@@ -85,6 +85,7 @@ def _kinds(text):
     return re.findall(r"<figure data-kind='([^']*)'><img [^>]*src='data:image/png;base64,", text)
 
 
+@pytest.mark.slow
 def test_run_report_has_one_figure_per_kind(run_report):
     folder, page = run_report
     text = page.read_text()
@@ -123,6 +124,7 @@ def test_every_log_metric_is_drawn_and_acceptance_is_a_table(run_report):
     assert parts.count("<tr") == 3                      # header + one row per criterion and channel
 
 
+@pytest.mark.slow
 def test_campaign_report_links_every_case(campaign_report):
     folder, page, _ = campaign_report
     text = page.read_text()
@@ -185,6 +187,7 @@ def _render(chromium, page, tmp_path, width, screenshot=None):
     return json.loads(html.unescape(m.group(1)))
 
 
+@pytest.mark.slow
 def test_report_renders_in_chromium(run_report, campaign_report, tmp_path):
     chromium = shutil.which("chromium")
     if chromium is None:

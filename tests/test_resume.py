@@ -141,6 +141,7 @@ def test_interrupt_keeps_the_best_drive_and_says_so(reference, target_csv, tmp_p
                                   np.load(folder / "tests" / f"drive_{summary['best_iteration']:04d}.npy")[:, 0])
 
 
+@pytest.mark.slow
 def test_campaign_killed_resumes_its_cases(tmp_path, target_csv):
     toml = tmp_path / "c.toml"
     toml.write_text(f"""
