@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 from dfid_fmi.cli import main
+import pytest
 
 
 def test_fmu_info(fmu2_path, capsys):
@@ -13,6 +14,7 @@ def test_fmu_info(fmu2_path, capsys):
         assert word in out
 
 
+@pytest.mark.slow
 def test_fmu_build_and_validate(tmp_path, capsys):
     assert main(["fmu", "build", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
@@ -26,6 +28,7 @@ def test_missing_file_is_a_clean_error(tmp_path, capsys):
     assert "not found" in err and "nope.fmu" in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_console_script_runs(fmu2_path):
     proc = subprocess.run([sys.executable, "-m", "dfid_fmi.cli", "fmu", "info", str(fmu2_path)],
                           capture_output=True, text=True)
@@ -33,6 +36,7 @@ def test_console_script_runs(fmu2_path):
     assert "Suspension" in proc.stdout
 
 
+@pytest.mark.slow
 def test_identify_writes_model_and_prints_quality(tmp_path, capsys):
     from dfid_fmi.identify import LinearModel
     from dfid_fmi.io import write_timeseries_csv

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import dfid_fmi
+import pytest
 
 PARENT = textwrap.dedent("""
     import sys, time
@@ -33,6 +34,7 @@ def _running(pid):
     return state != "Z"
 
 
+@pytest.mark.slow
 def test_a_worker_whose_parent_is_killed_exits_quietly(tmp_path):
     script = tmp_path / "parent.py"
     script.write_text(PARENT)

@@ -110,6 +110,7 @@ def modes(eigenvalues):
 
 
 # ---------------------------------------------------------------------- tests
+@pytest.mark.slow
 def test_builds_validates_and_loads(tmp_path, capsys):
     from dfid_fmi.cli import main
     from dfid_fmi.errors import DfidConfigError
@@ -166,6 +167,7 @@ def test_left_right_symmetry(rig):
     np.testing.assert_allclose(ym[:, 6], -y[:, 6], rtol=0, atol=1e-14)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("changed", [{}, {"a": 1.25, "b": 1.4, "track": 1.6, "I_roll": 600.0, "m_wheel": 45.0,
                                           "c3_rear": 9e6, "d_rear": 3300.0, "c_tyre": 150.0}],
                          ids=["start-values", "other-parameters"])
@@ -216,6 +218,7 @@ def test_static_gain_against_stiffness_algebra(fullcar_path, rig, start):
             np.testing.assert_allclose(exact, want, rtol=0, atol=1e-8 * big)
 
 
+@pytest.mark.slow
 def test_modes_from_the_fmu_pulse_response(fullcar_path, start):
     """Eigen-realization (ERA) of the FMU's numeric pulse response = eigenvalues of the documented equations."""
     with FmuRig(fullcar_path, outputs=list(Y)) as r:
@@ -235,6 +238,7 @@ def test_modes_from_the_fmu_pulse_response(fullcar_path, start):
     assert ((9.0 < f[3:]) & (f[3:] < 12.0)).all() and ((0.3 < zeta[3:]) & (zeta[3:] < 0.55)).all()  # wheel hop
 
 
+@pytest.mark.slow
 def test_cli_run_smoke(fullcar_path, tmp_path, capsys):
     from dfid_fmi.cli import main
     from dfid_fmi.io import write_timeseries_csv

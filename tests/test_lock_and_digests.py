@@ -63,6 +63,7 @@ def _holder(folder):
     return proc
 
 
+@pytest.mark.slow
 def test_two_concurrent_runs_into_one_folder_leave_one_run(files, tmp_path):
     out = tmp_path / "both"
     procs = [subprocess.Popen(DFID + _run_args(files, out, method), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -83,6 +84,7 @@ def test_two_concurrent_runs_into_one_folder_leave_one_run(files, tmp_path):
     assert main(["report", str(out)]) == 0                   # every file is the one run's
 
 
+@pytest.mark.slow
 def test_a_held_folder_is_refused_naming_the_holder_and_a_dead_holder_is_taken_over(files, tmp_path, capsys):
     out = tmp_path / "held"
     out.mkdir()
@@ -161,6 +163,7 @@ def test_identify_and_paper_check_their_output_before_any_work(tmp_path, capsys)
     assert target.read_text() == "x"
 
 
+@pytest.mark.slow
 def test_state_json_holds_the_digest_of_every_test_file_and_resume_and_report_check_them(files, tmp_path, capsys):
     out = tmp_path / "run"
     assert main(_run_args(files, out)) == 0
@@ -185,6 +188,7 @@ def test_state_json_holds_the_digest_of_every_test_file_and_resume_and_report_ch
     assert main(["report", str(out)]) == 0
 
 
+@pytest.mark.slow
 def test_iterate_next_refuses_a_response_identical_to_an_earlier_one_unless_forced(files, tmp_path, capsys):
     target, model = files
     out = tmp_path / "rig"

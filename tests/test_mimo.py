@@ -47,6 +47,7 @@ def test_halfcar_fmu(halfcar_path, linear_halfcar):
             assert np.ptp(y[:, j]) > np.ptp(y[:, 1 - j])
 
 
+@pytest.mark.slow
 def test_mimo_fir_recovery(linear_halfcar, reference_taps):
     u = 2000.0 * band_limited_noise(20, H, (0, 400), 1.0, seed=3, n_channels=2, tail_s=1.5)
     y = linear_halfcar.play(u) - linear_halfcar.play(np.zeros_like(u))
@@ -131,6 +132,7 @@ def test_mimo_reduces_to_siso(make):
         np.testing.assert_allclose(mimo.log[f"nee_db[y{j + 1}]"], siso.log["nee_db"], atol=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("make, max_iter", [(lambda: PTFxLMS(1.0), 40), (lambda: InverseFRF(1.0), 10)],
                          ids=["pt-fxlms", "inverse-frf"])
 def test_halfcar_2x2_reaches_threshold(halfcar_path, make, max_iter):

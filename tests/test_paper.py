@@ -29,6 +29,7 @@ def _row(table, case, plant, target, method):
     return sel.iloc[0]
 
 
+@pytest.mark.slow
 def test_table_holds_every_run_once(paper):
     _, table, _ = paper
     expected = [("1", "nonlinear", t, m) for t in TARGETS for m in METHODS]

@@ -11,6 +11,7 @@ def _reference(x):
     return [(r, c, i1, i2) for r, _, c, i1, i2 in rainflow.extract_cycles(x)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(6))
 def test_every_cycle_matches_the_rainflow_package(seed):
     rng = np.random.default_rng(seed)

@@ -121,6 +121,7 @@ def test_rpc_reader_bytes(data):
     _only_project_errors(lambda: read_rpc(_file(data, ".rsp")))
 
 
+@pytest.mark.slow
 @FUZZ
 @given(edits=st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 255)), min_size=1, max_size=6),
        cut=st.integers(0, 10**6))
@@ -206,6 +207,7 @@ def _campaign_text(draw):
     return text
 
 
+@pytest.mark.slow
 @FUZZ
 @given(st.one_of(st.binary(max_size=800), st.text(max_size=400)))
 @example(b"")

@@ -46,6 +46,7 @@ def test_the_decay_of_a_cut_pulse_response_is_extrapolated():
     assert _pulse_decay(short) == (False, None)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("h", [0.005])
 def test_long_decay_plant_converges_from_the_default_identification(h, capsys):
     rig, target = _mass_spring(h), _target(h)

@@ -38,6 +38,7 @@ def test_monotone_decrease_on_linear_plant(name, linear_rig, model, target, id_r
     assert not res.log["event"].fillna("").str.contains("rollback").any()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["pt-linesearch", "pt-cg", "norm-optimal", "refit-inverse", "nonlinear-model"])
 def test_locality_under_slices(name, linear_rig, model, target, id_record):
     converged = run_dfid(linear_rig, target, InverseFRF(1.0), model=model, max_iter=3, threshold_db=-300).drive
@@ -61,6 +62,7 @@ def test_locality_under_slices(name, linear_rig, model, target, id_record):
     assert np.sum((tgt - res.response)[far] ** 2) < 10 ** (-3.5) * dyn   # converged response kept there
 
 
+@pytest.mark.slow
 def test_nonlinear_model_on_the_cubic_plant_beats_the_linear_inverse(nonlinear_rig, model, target):
     u = band_limited_noise(20, H, (0, 40), 2500.0, seed=9, tail_s=1.0)
     narx = fit_narx(u, nonlinear_rig.play(u), H, operating_point=-0.05)

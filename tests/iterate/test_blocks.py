@@ -1,6 +1,7 @@
 """Long records in frequency blocks: overlap-add of a two-sided FIR, Welch secant sums, blocked inverse FRF."""
 
 import numpy as np
+import pytest
 
 
 def test_overlap_add_is_the_linear_convolution_with_the_two_sided_filter():
@@ -69,6 +70,7 @@ def test_pt_fxlms_long_records_correlate_block_by_block_to_the_same_gradient():
     np.testing.assert_allclose(got, want, atol=1e-9 * np.abs(want).max())
 
 
+@pytest.mark.slow
 def test_the_blocked_kernels_give_the_same_bits_on_one_thread_and_on_two(monkeypatch, model):
     """The blocked pieces that run in threads (overlap-add, Welch sums, the Anderson step), see ``_threads``."""
     from dfid_fmi.iterate import AdaptiveInverseFRF

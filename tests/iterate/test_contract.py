@@ -42,6 +42,7 @@ def test_options_are_settings_and_validate(name):
     json.dumps(opts)                              # settings only: no arrays or models
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(LAWS))
 def test_correction_shape_and_describe(name, linear_rig, model, target):
     law = make_law(name, rig=linear_rig, model=model)

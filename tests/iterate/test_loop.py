@@ -113,6 +113,7 @@ def _composite_error(g, h, delay, f_max):
     return float(np.max(np.abs(c[sel] - ideal[sel])))
 
 
+@pytest.mark.slow
 def test_inverse_fir_designs(model):
     g = model.siso_taps
     ls = design_inverse_fir(g, 3000, 500, "ls")

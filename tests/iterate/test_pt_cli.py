@@ -46,6 +46,7 @@ def _paper_study_count(tmp_path, target) -> int:
     return res.iterations_to_threshold
 
 
+@pytest.mark.slow
 def test_dfid_run_pt_fxlms_is_as_fast_as_the_paper_study(tmp_path):
     target = preset_target("paper-like", DURATION_S, 0.001, seed=0)
     paper_count = _paper_study_count(tmp_path / "paper", target)

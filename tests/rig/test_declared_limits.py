@@ -54,6 +54,7 @@ def test_a_given_limit_overrides_the_declared_range():
     np.testing.assert_allclose(limits.peak_ratio(np.array([[8.0, -8.0]]), Rig.inputs), [0.8, 1.6])
 
 
+@pytest.mark.slow
 def test_identification_and_tests_stay_inside_a_declared_range():
     """The valve's paper-like target needs a setpoint of about ±15 mm; with its actuator declared to ±12 mm,
     nothing played (probe, pilot, excitation, validation, tests) leaves that range, and the run still gets

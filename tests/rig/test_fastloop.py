@@ -87,6 +87,7 @@ def _rk4_reference(x, h, n_sub, rows):
     return after
 
 
+@pytest.mark.slow
 def test_state_overflow_is_reported_with_its_index():
     status, k, phase, j, x = _play([1.0, 0.0])
     assert (status, phase, j) == (0, fl.PHASE_STATE, 0) and not np.isfinite(x[0])

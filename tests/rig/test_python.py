@@ -56,6 +56,7 @@ def test_bad_options_raise_config_errors():
         PythonRig(start_time="later")
 
 
+@pytest.mark.slow
 def test_bump_stop_plant_plays():
     rig = PythonRig("bump-stop")
     assert rig.outputs == ("y",)
