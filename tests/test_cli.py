@@ -3,8 +3,9 @@
 import subprocess
 import sys
 
-from dfid_fmi.cli import main
 import pytest
+
+from dfid_fmi.cli import main
 
 
 def test_fmu_info(fmu2_path, capsys):

@@ -9,8 +9,9 @@ import textwrap
 import time
 from pathlib import Path
 
-import dfid_fmi
 import pytest
+
+import dfid_fmi
 
 PARENT = textwrap.dedent("""
     import sys, time
