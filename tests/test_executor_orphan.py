@@ -9,6 +9,8 @@ import textwrap
 import time
 from pathlib import Path
 
+import pytest
+
 import dfid_fmi
 
 PARENT = textwrap.dedent("""
@@ -33,6 +35,7 @@ def _running(pid):
     return state != "Z"
 
 
+@pytest.mark.slow
 def test_a_worker_whose_parent_is_killed_exits_quietly(tmp_path):
     script = tmp_path / "parent.py"
     script.write_text(PARENT)
