@@ -187,7 +187,7 @@ def test_load_errors(tmp_path):
         LinearModel.load(tmp_path / "nope.npz")
     bad = tmp_path / "bad.npz"
     np.savez(bad, x=np.zeros(3))
-    with pytest.raises(ValueError, match="not a dfid-fmi model"):
+    with pytest.raises(ValueError, match="is not a saved model"):
         LinearModel.load(bad)
 
 
