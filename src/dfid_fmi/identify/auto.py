@@ -196,7 +196,8 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     probe_s = max(probe_s, spent)                                   # the overdrive check's pilot, if any
     if not given:
         duration_s = _plan(probe_s)
-    q = _capped(q, _cap(duration_s), duration_s, h, rational=_long(n_taps, q_memory, _cap(duration_s), cut, target))
+    siso = m_n == 1 and len(rig.outputs) == 1
+    q = _capped(q, _cap(duration_s), duration_s, h, rational=_long(n_taps, q_memory, _cap(duration_s), cut, target, siso))
     rms, want, rms_text = _excitation_rms(rig, target, pulse, band, duration_s, seed)
     check_excitation_level(rig, rms, want)
     rest = pulse.operating_point if pulse.info.get("at_rest") else None
@@ -217,7 +218,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
         # against the linearization's response to the pilot when the memory outlasts the record: a lightly
         # damped mode has not built up to its steady-state level in a short pilot, linear or not
         ref = (float(np.sqrt(np.mean(pulse.predict(pilot, deviation=True)[:on] ** 2)))
-               if _long(n_taps, q_memory, q, cut, target) else want)
+               if _long(n_taps, q_memory, q, cut, target, m_n == 1 and len(rig.outputs) == 1) else want)
         pilot_ratio = got / ref if ref > 0 else None
         if pilot_ratio is not None and np.isfinite(pilot_ratio) and pilot_ratio > 0 and \
                 not 1.0 / LEVEL_TOLERANCE <= pilot_ratio <= LEVEL_TOLERANCE:
@@ -255,7 +256,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     if progress and shaped is None:
         print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps, excitation rms "
               f"{rms_text} for a response rms of {want:.4g}", file=sys.stderr, flush=True)
-    last, long_memory = None, _long(n_taps, q_memory, q, cut, target)
+    last, long_memory = None, _long(n_taps, q_memory, q, cut, target, m_n == 1 and len(rig.outputs) == 1)
     for attempt in range(max_retries):
         level = 0.5 ** attempt                                     # lowered by halves when the rig fails
         recorder = _Recorder(play_rig if shaped is None else rig)
@@ -366,11 +367,12 @@ def _capped(q: int, cap: int, duration_s: float, h: float, rational: bool = Fals
     return q
 
 
-def _long(n_taps, q_memory: int, q: int, cut: bool, target) -> bool:
+def _long(n_taps, q_memory: int, q: int, cut: bool, target, siso: bool = True) -> bool:
     """Whether the plant's memory outlasts what the record supports as FIR taps (``q_memory > q``) and the tests
     would need that tail: the probe cut the pulse response, or the memory is as long as the target. Then a
-    rational model is fitted too (:func:`_rational_instead`); never when ``n_taps`` is given."""
-    return not n_taps and q_memory > q and (cut or q_memory >= np.shape(target)[0])
+    rational model is fitted too (:func:`_rational_instead`); never when ``n_taps`` is given, and only for one
+    input and one output (the fit's cost grows with every input-output pair)."""
+    return siso and not n_taps and q_memory > q and (cut or q_memory >= np.shape(target)[0])
 
 
 def _memory_info(q_memory: int, memory, cut: bool, q: int, h: float) -> dict:
@@ -655,7 +657,7 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
             duration_s = max(10.0, (budget_s - probe_s - q_fit * h) / share)
             q_fit = min(q, _cap(duration_s, h, m_n))
     q = _capped(q, _cap(duration_s, h, m_n), duration_s, h,
-                rational=_long(n_taps, q_memory, _cap(duration_s, h, m_n), cut, target))
+                rational=_long(n_taps, q_memory, _cap(duration_s, h, m_n), cut, target, m_n == 1 and len(rig.outputs) == 1))
     if not fixed:                    # the taps settled: the excitation takes what they leave
         duration_s = max(10.0, (budget_s - probe_s - q * h) / share - 2 * h)   # less the records' rounding
     if first is not None:            # a second pilot, shaped like the first's estimate of the drive, at that level
@@ -710,7 +712,7 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
                               "memory": _memory_info(q_memory, memory, cut, q, h)}
         if progress:           # the low-level pilot is not kept for the Lur'e fits: another regime than the test's
             _say_quality(model)
-        if _long(n_taps, q_memory, q, cut, target):
+        if _long(n_taps, q_memory, q, cut, target, m_n == 1 and len(rig.outputs) == 1):
             return _rational_instead(model, (fresh, fresh_y), pulse, target.shape[0], memory,
                                      progress)
         return model
