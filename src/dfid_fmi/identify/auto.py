@@ -218,7 +218,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
         # against the linearization's response to the pilot when the memory outlasts the record: a lightly
         # damped mode has not built up to its steady-state level in a short pilot, linear or not
         ref = (float(np.sqrt(np.mean(pulse.predict(pilot, deviation=True)[:on] ** 2)))
-               if _long(n_taps, q_memory, q, cut, target, m_n == 1 and len(rig.outputs) == 1) else want)
+               if _long(n_taps, q_memory, q, cut, target, siso) else want)
         pilot_ratio = got / ref if ref > 0 else None
         if pilot_ratio is not None and np.isfinite(pilot_ratio) and pilot_ratio > 0 and \
                 not 1.0 / LEVEL_TOLERANCE <= pilot_ratio <= LEVEL_TOLERANCE:
@@ -234,7 +234,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
             rms, rms_text = scaled, text
         else:
             play_rig = _Replay(rig, pilot, response)
-        if m_n == 1 and len(rig.outputs) == 1:
+        if siso:
             dev_t = target[:, 0] - target[:, 0].mean()
             dev_y = response[:on, 0] - at_rest[:on, 0]
             coh, raw, lin = _pilot_coherence(pilot[:on, 0], dev_y, pulse.predict(pilot, deviation=True)[:on, 0],
@@ -256,7 +256,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     if progress and shaped is None:
         print(f"identify: band {band[0]:g}-{band[1]:.3g} Hz from the target, {q} taps, excitation rms "
               f"{rms_text} for a response rms of {want:.4g}", file=sys.stderr, flush=True)
-    last, long_memory = None, _long(n_taps, q_memory, q, cut, target, m_n == 1 and len(rig.outputs) == 1)
+    last, long_memory = None, _long(n_taps, q_memory, q, cut, target, siso)
     for attempt in range(max_retries):
         level = 0.5 ** attempt                                     # lowered by halves when the rig fails
         recorder = _Recorder(play_rig if shaped is None else rig)
@@ -280,7 +280,7 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
                               "memory": _memory_info(q_memory, memory, cut, q, h)}
         if shaped is not None:
             model.pilot_data = (pilot, response)
-        elif gate_pilot is not None and m_n == 1 and len(rig.outputs) == 1:
+        elif gate_pilot is not None and siso:
             model.pilot_data = gate_pilot
         if progress:
             _say_quality(model)
@@ -631,6 +631,7 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
     the level is scaled by the ratio and played again, said.
     """
     h, m_n = rig.step_size, len(rig.inputs)
+    siso = m_n == 1 and len(rig.outputs) == 1
     band = target_band_hz(target, h)
     pulse = pulse or _probe_pulse(rig, target.shape[0], limits, budget_s)
     q, memory, cut = (n_taps, None, False) if n_taps else _memory(pulse, progress, h)
@@ -657,7 +658,7 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
             duration_s = max(10.0, (budget_s - probe_s - q_fit * h) / share)
             q_fit = min(q, _cap(duration_s, h, m_n))
     q = _capped(q, _cap(duration_s, h, m_n), duration_s, h,
-                rational=_long(n_taps, q_memory, _cap(duration_s, h, m_n), cut, target, m_n == 1 and len(rig.outputs) == 1))
+                rational=_long(n_taps, q_memory, _cap(duration_s, h, m_n), cut, target, siso))
     if not fixed:                    # the taps settled: the excitation takes what they leave
         duration_s = max(10.0, (budget_s - probe_s - q * h) / share - 2 * h)   # less the records' rounding
     if first is not None:            # a second pilot, shaped like the first's estimate of the drive, at that level
@@ -712,7 +713,7 @@ def _test_level_model(rig, target, *, method, duration_s, seed, n_taps, progress
                               "memory": _memory_info(q_memory, memory, cut, q, h)}
         if progress:           # the low-level pilot is not kept for the Lur'e fits: another regime than the test's
             _say_quality(model)
-        if _long(n_taps, q_memory, q, cut, target, m_n == 1 and len(rig.outputs) == 1):
+        if _long(n_taps, q_memory, q, cut, target, siso):
             return _rational_instead(model, (fresh, fresh_y), pulse, target.shape[0], memory,
                                      progress)
         return model
