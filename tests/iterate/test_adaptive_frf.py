@@ -76,12 +76,12 @@ def test_long_records_use_the_blocked_form_with_grid_sized_arrays(model):
     law = AdaptiveInverseFRF()
     law.setup(model, target)
     d = law.describe()
-    assert d["form"] == "blocked" and law.h.shape[0] == law.n_fft // 2 + 1 < k
+    assert d["form"] == "blocked" and law.frf.h.shape[0] == law.n_fft // 2 + 1 < k
     short = AdaptiveInverseFRF()
     short.setup(model, target[:20_000])
     assert short.describe()["form"] == "exact"
     du = law.correction(np.zeros_like(target), target)
-    assert du.shape == target.shape and du[0, 0] == 0.0 and law._past_u.dtype == np.float32
+    assert du.shape == target.shape and du[0, 0] == 0.0 and law.anderson.past_u.dtype == np.float32
 
 
 def test_blocked_and_exact_forms_agree(linear_rig, model, target):
@@ -101,7 +101,7 @@ def test_blocked_and_exact_forms_agree(linear_rig, model, target):
 # --------------------------------------------------------------------------- the step solved over the record
 
 def _model_residual(law, error, du):
-    return error - law._through_model(du)
+    return error - law.cg.through_model(du)
 
 
 def test_the_operators_of_the_record_step_are_adjoint(model, target):
@@ -109,7 +109,7 @@ def test_the_operators_of_the_record_step_are_adjoint(model, target):
     law.setup(model, target)
     rng = np.random.default_rng(0)
     x, y = rng.standard_normal(target.shape), rng.standard_normal(target.shape)
-    for op in (law._confine, law._through_model):
+    for op in (law.cg.confine, law.cg.through_model):
         lhs, rhs = np.vdot(op(x), y), np.vdot(x, op(y, adjoint=True))
         assert abs(lhs - rhs) <= 1e-9 * abs(lhs)
 
@@ -192,10 +192,10 @@ def test_the_regularization_relaxes_where_the_tests_confirm_the_model(linear_rig
     assert nee[True][1] == nee[False][1]                # the first step: nothing measured yet, the same step
     assert nee[True][3] < nee[False][3] - 20            # measured -94 against -61 dB
     law = laws[True]
-    sig2 = law._sigma2()
+    sig2 = law.frf.sigma2()
     assert np.all(law._regularization(sig2) <= law.epsilon * sig2)     # never more regularization than epsilon's
     f = np.fft.rfftfreq(law.n_fft, model.step_size)
-    confirmed = law.model_error2[(f > 1) & (f < 100)]
+    confirmed = law.frf.model_error2[(f > 1) & (f < 100)]
     assert np.median(confirmed) < 1e-2                  # the exact model predicted the change to 10 % (measured 4 %)
 
 
@@ -218,7 +218,7 @@ def test_mmse_regularization_damps_where_a_test_showed_the_model_wrong():
                        patience=20).log
         best[relax] = log["nee_dyn_db"].min()
         if relax == "mmse":
-            sig2 = law._sigma2()
+            sig2 = law.frf.sigma2()
             lam = law._regularization(sig2)
             assert np.all(lam >= MMSE_FLOOR * sig2 * (1 - 1e-12)) and np.all(lam <= sig2 * (1 + 1e-12))
             assert np.max(lam) > 1e3 * law.epsilon * sig2        # damped beyond epsilon where mispredicted
@@ -248,17 +248,17 @@ def test_the_secant_smoothing_narrows_at_low_frequency(model):
     law = AdaptiveInverseFRF(smooth_hz=0.5)
     law.setup(model, np.zeros((int(20.0 / model.step_size), 1)))
     df = 1.0 / (law.n_fft * model.step_size)
-    f = np.arange(law.h.shape[0]) * df
+    f = np.arange(law.frf.h.shape[0]) * df
     gain = f ** 2
     i = int(round(0.1 / df))
-    assert law.smooth_bins >= 15                        # the constant window is many bins wide at this grid
+    assert law.frf.smooth_bins >= 15                        # the constant window is many bins wide at this grid
     from scipy.ndimage import uniform_filter1d
 
-    assert uniform_filter1d(gain, law.smooth_bins)[i] > 2 * gain[i]
-    assert abs(law._smooth(gain)[i] / gain[i] - 1) < 0.05
-    assert np.array_equal(law._smooth(gain)[-100:], uniform_filter1d(gain, law.smooth_bins)[-100:])
+    assert uniform_filter1d(gain, law.frf.smooth_bins)[i] > 2 * gain[i]
+    assert abs(law.frf.smooth(gain)[i] / gain[i] - 1) < 0.05
+    assert np.array_equal(law.frf.smooth(gain)[-100:], uniform_filter1d(gain, law.frf.smooth_bins)[-100:])
     z = gain * (1 + 2j)
-    assert np.allclose(law._smooth(z), law._smooth(gain) * (1 + 2j))
+    assert np.allclose(law.frf.smooth(z), law.frf.smooth(gain) * (1 + 2j))
 
 
 def test_after_a_rollback_the_model_error_is_the_rolled_back_tests(linear_rig, model, target):
@@ -270,11 +270,11 @@ def test_after_a_rollback_the_model_error_is_the_rolled_back_tests(linear_rig, m
     zero = np.zeros_like(target)
     drive = law.correction(zero, target)
     law.rejected(drive, target - linear_rig.play(drive))
-    measured = law.model_error2.copy()
+    measured = law.frf.model_error2.copy()
     f = np.fft.rfftfreq(law.n_fft, model.step_size)
     assert np.median(measured[(f > 0.5) & (f < 4)]) > 4          # Ĥ at 1/4 of the gain: mispredicted 3-fold
     law.correction(zero, target - linear_rig.play(zero))         # the loop goes on from the best drive
-    assert np.array_equal(law.model_error2, measured)
+    assert np.array_equal(law.frf.model_error2, measured)
 
 
 # --------------------------------------------------------------------------- how the secant pairs are weighted
@@ -288,11 +288,11 @@ def _two_pair_gain(law, target, blocked):
     drives, responses = [np.zeros_like(target), u1, u2], [np.zeros_like(target), 2.0 * u1, 2.0 * u1 + (u2 - u1)]
     for u, y in zip(drives, responses):
         if blocked:
-            law._blocked_learn(u, target - y)
+            law.frf.learn_blocked(u, target - y)
         else:
-            law._learn(u, target - y)
-    inside = law.weight == 1.0
-    return np.median(np.abs(law.h[inside, 0, 0]))
+            law.frf.learn(u, target - y)
+    inside = law.frf.weight == 1.0
+    return np.median(np.abs(law.frf.h[inside, 0, 0]))
 
 
 @pytest.mark.parametrize("blocked", [False, True])
@@ -344,8 +344,8 @@ def test_the_mean_gate_leaves_a_mean_the_motion_makes_to_the_tests(model, target
     assert abs(steps["gated"].mean()) < 0.03 * abs(steps["off"].mean())             # 30 dB less mean drive
     for label in ("below", "other way"):
         np.testing.assert_array_equal(steps[label], steps["off"])
-    assert laws["gated"]._slots == [] and laws["gated"].previous is None          # the zero drive: not remembered
-    assert len(laws["off"]._slots) == 1
+    assert laws["gated"].anderson.slots == [] and laws["gated"].frf.previous is None          # the zero drive: not remembered
+    assert len(laws["off"].anderson.slots) == 1
 
 
 def test_mean_gate_option_is_checked_and_described(model, target):

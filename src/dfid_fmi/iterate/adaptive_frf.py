@@ -68,58 +68,27 @@ FIR's), the secant sums are Welch averages of the (ΔU, ΔY) pair over Hann segm
 applied as a two-sided FIR of ``block_fft`` taps by overlap-add over time blocks, so no array is
 (record × outputs × inputs); the stored past tests of the Anderson step are float32 there. The
 two forms agree to the inverse's impulse-response truncation (``tests/iterate/test_adaptive_frf.py``).
+
+The law composes its three parts: the FRF model and its secant update (:class:`~.secant_frf.SecantFRF`),
+the Anderson step across tests (:class:`~.anderson.AndersonAccelerator`) and the step solved over the
+record (:class:`~.cg_step.CGStep`); the law itself chooses the grid, the regularization and the fades.
 """
 
 from __future__ import annotations
 
-from functools import partial
-
-import numba
 import numpy as np
 from scipy import fft as sfft
-from scipy.ndimage import uniform_filter1d
 
 from ..errors import DfidConfigError
 from ..identify.excitation import check_band
-from ._blocks import block_grid, overlap_add, welch_sums
-from ._threads import n_threads, run_all, split
+from ._blocks import block_grid, overlap_add
+from .anderson import AndersonAccelerator
 from .base import UpdateLaw, check_step
-from .inverse_frf import InverseFRF, largest_singular_value, tikhonov_inverse
+from .cg_step import CGStep
+from .inverse_frf import InverseFRF, tikhonov_inverse
+from .secant_frf import SecantFRF
 
 __all__ = ["AdaptiveInverseFRF"]
-
-
-def _inner_taper(f, band_hz, fraction: float) -> np.ndarray:
-    """1 inside ``[lo, hi]`` but for half-cosine roll-offs of ``fraction`` of each edge *inside* it; 0 outside."""
-    lo, hi = band_hz
-    w = np.zeros_like(f)
-    inside = (f >= lo) & (f <= hi)
-    w[inside] = 1.0
-    top = hi * (1 - fraction)
-    roll = inside & (f > top)
-    w[roll] = 0.5 + 0.5 * np.cos(np.pi * (f[roll] - top) / max(hi - top, 1e-12))
-    if lo > 0:
-        bottom = lo * (1 + fraction)
-        roll = inside & (f < bottom)
-        w[roll] = 0.5 - 0.5 * np.cos(np.pi * (f[roll] - lo) / max(bottom - lo, 1e-12))
-    return w
-
-
-def _hann_partition(k: int, n_win: int) -> list:
-    """``n_win`` Hann windows over ``k`` rows with 50 % overlap, normalized to sum to 1 at every row, each as
-    ``(first row, weights over its support)``: O(k) memory (a row lies in at most two windows)."""
-    if n_win <= 1:
-        return [(0, np.ones(k))]
-    hop = (k - 1) / (n_win - 1)
-    rows = np.arange(k)
-    windows, total = [], np.zeros(k)
-    for w in range(n_win):
-        i0, i1 = max(0, int(np.floor((w - 1) * hop))), min(k, int(np.ceil((w + 1) * hop)) + 1)
-        x = (rows[i0:i1] - w * hop) / hop
-        weight = np.where(np.abs(x) < 1, 0.5 + 0.5 * np.cos(np.pi * x), 0.0)
-        total[i0:i1] += weight
-        windows.append((i0, weight))
-    return [(i0, weight / total[i0:i0 + weight.size]) for i0, weight in windows]
 
 
 #: the smallest λ of ``relax_epsilon="mmse"``, relative to σ² (a confirmed model is inverted to this)
@@ -265,6 +234,9 @@ class AdaptiveInverseFRF(UpdateLaw):
             raise DfidConfigError(f"adaptive-frf: mean_gate_db must be a number [dB] or None, got {mean_gate_db!r}",
                                   field="mean_gate_db")
         self.mean_gate_db = None if mean_gate_db is None else float(mean_gate_db)
+        self.frf = SecantFRF(self.update, self.smooth_hz, self.taper_fraction, self.pair_weight)
+        self.anderson = AndersonAccelerator(self.depth, self.window_s)
+        self.cg = CGStep(self.cg_iter)
 
     def _setup(self, model, target):
         self.relax_epsilon = self.relax_option
@@ -280,45 +252,21 @@ class AdaptiveInverseFRF(UpdateLaw):
                                   f"{q} taps", field="block_fft")
         self.is_blocked = n_exact > 4 * n_block if self.blocked is None else self.blocked
         self.n_fft = n_block if self.is_blocked else n_exact
-        self.h = np.fft.rfft(model.taps, n=self.n_fft, axis=0)                  # (F, P, M)
-        f = np.fft.rfftfreq(self.n_fft, model.step_size)
         band = InverseFRF.model_band(model) if self.band_hz == "model" else self.band_hz
-        self.weight = np.ones_like(f) if band is None else _inner_taper(f, band, self.taper_fraction)
         self.band_used_hz = band
-        self.smooth_bins = max(1, int(round(self.smooth_hz * self.n_fft * model.step_size)))
-        # below 2·smooth_hz the window narrows to half the frequency (constant relative bandwidth, at least
-        # 3 bins): a 0.5 Hz window at 0.2 Hz averages a gain that varies ~100-fold over it (no static gain)
-        width = np.minimum(self.smooth_bins, np.maximum(3, np.round(0.5 * np.arange(self.h.shape[0]))))
-        half = width.astype(np.int64) // 2
-        low = np.arange(int(np.count_nonzero(2 * half + 1 < self.smooth_bins)))     # a prefix: half grows with f
-        self._narrow = (np.clip(low - half[low], 0, None), low + half[low] + 1)
-        inside = np.nonzero(self.weight > 0)[0]                       # blocked secant sums: the band + smoothing
-        self._secant_bins = int(inside[-1]) + 1 + 2 * self.smooth_bins if inside.size else 1
+        self.frf.setup(model, target, self.n_fft, band)
         n_edge = min(int(round(self.edge_s / model.step_size)), k // 4)
         fade = np.ones(k)
         if n_edge > 0:
             ramp = 0.5 - 0.5 * np.cos(np.pi * np.arange(n_edge) / n_edge)
             fade[:n_edge], fade[k - n_edge:] = ramp, ramp[::-1]
         self.fade = fade[:, None]
-        n_win = 1 if self.window_s is None else max(1, int(round(2 * k * model.step_size / self.window_s)) - 1)
-        windows = _hann_partition(k, n_win)                                     # Σ_w = 1 at every row
-        self._win_start = np.array([i0 for i0, _ in windows], dtype=np.int64)
-        self._win_len = np.array([phi.size for _, phi in windows], dtype=np.int64)
-        self._win_offset = np.concatenate([[0], np.cumsum(self._win_len)]).astype(np.int64)
-        self._win_phi = np.concatenate([phi for _, phi in windows])
-        self._past_u = self._past_e = None                                      # ring buffers of past tests
-        self._slots = []                                                        # their slots, oldest first
+        self.anderson.setup(k, model.step_size, np.float32 if self.is_blocked else np.float64)
+        self.cg.setup(self.frf, self.fade)
         self.target = target
-        self.previous = None          # (U, Y) spectra of the last test; blocked: its (drive, error), float32
-        self.updates = 0
-        self.model_error2 = None      # δ(f)²: Ĥ's relative prediction error on the last drive change (exact form)
-        self._reverse_next = False    # the next secant pair reverses one Ĥ has learned (after a rollback)
-        self.h0 = self.h.copy()
         self.corrections = 0
         self.mean_gated = self._gated_outputs(model, target)
         self.mean_gated_outputs = [str(model.outputs[p]) for p in self.mean_gated]
-        self.syu = np.zeros_like(self.h)                                        # Σ ΔY ΔUᴴ (F, P, M)
-        self.suu = np.zeros((self.h.shape[0], self.h.shape[2], self.h.shape[2]), dtype=complex)   # Σ ΔU ΔUᴴ
 
     def _gated_outputs(self, model, target) -> list:
         """The outputs whose mean the first step leaves to the tests (``mean_gate_db``)."""
@@ -331,193 +279,73 @@ class AdaptiveInverseFRF(UpdateLaw):
                 if db[p] > self.mean_gate_db and offset[p] != 0 and np.sign(mean[p]) == np.sign(offset[p])]
 
     def reset_memory(self):
-        self.previous = None
-        self._slots = []
+        self.frf.previous = None
+        self.anderson.forget()
 
-    def _secant(self, du, dy):
-        """Broyden update of Ĥ from the spectra of the last drive and response changes."""
-        resid = dy - np.einsum("fpm,fm->fp", self.h, du)                        # (F, P)
-        num = resid[:, :, None] * np.conj(du)[:, None, :]                       # (F, P, M)
-        den = np.sum(np.abs(du) ** 2, axis=1)                                   # (F,)
-        num, den = self._smooth(num), self._smooth(den).real
-        delta = 1e-6 * den.max() if den.max() > 0 else 1.0
-        self.h = self.h + self.weight[:, None, None] * num / (den + delta)[:, None, None]
-        self.updates += 1
+    # ----------------------------------------------------------------------- the inverse of the model
 
-    def _smooth(self, a):
-        """Moving average over frequency: ``smooth_bins`` wide, narrowing to half the frequency below
-        2·smooth_hz (at least 3 bins; see the ``smooth_hz`` parameter)."""
-        if self.smooth_bins <= 1:
-            return a
-        if np.iscomplexobj(a):
-            return self._smooth(a.real) + 1j * self._smooth(a.imag)
-        out = uniform_filter1d(a, self.smooth_bins, axis=0)
-        lo, hi = self._narrow
-        if lo.size:                                     # the low bins: a window of constant relative width
-            c = np.zeros((hi[-1] + 1,) + a.shape[1:])
-            np.cumsum(a[:hi[-1]], axis=0, out=c[1:])
-            out[:lo.size] = (c[hi] - c[lo]) / (hi - lo).reshape((-1,) + (1,) * (a.ndim - 1))
-        return out
-
-    def _pair_scale(self, power):
-        """The factor a pair's sums are multiplied by (``pair_weight``): 1 / (its mean drive-change power
-        in the band), from ``power`` (F',) = Σ_m |ΔU_m(f)|² over the first F' bins; 1 for "power" or an
-        empty pair."""
-        if self.pair_weight == "power":
-            return 1.0
-        inside = self.weight[:power.shape[0]] > 0
-        mean = float(np.mean(power[inside])) if inside.any() else 0.0
-        return 1.0 / mean if mean > 0 else 1.0
-
-    def _least_squares(self, du, dy):
-        """Ĥ = (Σ w ΔY ΔUᴴ + λ Ĥ₀)(Σ w ΔU ΔUᴴ + λ I)⁻¹ over every pair so far, smoothed over
-        frequency (w: ``pair_weight``)."""
-        w = self._pair_scale(np.sum(np.abs(du) ** 2, axis=1))
-        self.syu += w * self._smooth(dy[:, :, None] * np.conj(du)[:, None, :])
-        self.suu += w * self._smooth(du[:, :, None] * np.conj(du)[:, None, :])
-        self._solve_lsq()
+    def _regularization(self, sig2: float):
+        """λ: ε σ², or per frequency once a test has measured δ (``relax_epsilon``) |Ĥ|² δ² clipped to
+        [:data:`MMSE_FLOOR` σ², σ²] (``"mmse"``) or min(ε σ², |Ĥ|² δ²) (True); |Ĥ|² is the mean squared
+        singular value, ‖Ĥ‖²_F / min(M, P)."""
+        lam = self.epsilon * sig2
+        if not self.relax_epsilon or self.frf.model_error2 is None:
+            return lam
+        h = self.frf.h
+        gain2 = np.sum(np.abs(h) ** 2, axis=(1, 2)) / min(h.shape[1:])
+        if self.relax_epsilon == "mmse":        # the minimum-mean-square λ, either way of ε σ²
+            return np.clip(gain2 * self.frf.model_error2, MMSE_FLOOR * sig2, sig2)
+        return np.minimum(lam, gain2 * self.frf.model_error2)
 
     def _inverse_step(self, e_f):
         """(ĤᴴĤ + ε σ² I)⁻¹ Ĥᴴ E: the regularized inverse of the current Ĥ applied to the error's spectrum."""
-        if self.h.shape[1:] == (1, 1):
-            return tikhonov_inverse(self.h, self.epsilon)[:, :, 0] * e_f
-        return np.einsum("fmp,fp->fm", tikhonov_inverse(self.h, self.epsilon, block=4096), e_f)
-
-    def _sigma2(self) -> float:
-        """σ²: max |Ĥ|², or the largest singular value squared for several channels."""
-        if self.h.shape[1:] == (1, 1):
-            return float(np.max(np.abs(self.h[:, 0, 0]) ** 2))
-        return largest_singular_value(self.h, 4096) ** 2
+        h = self.frf.h
+        if h.shape[1:] == (1, 1):
+            return tikhonov_inverse(h, self.epsilon)[:, :, 0] * e_f
+        return np.einsum("fmp,fp->fm", tikhonov_inverse(h, self.epsilon, block=4096), e_f)
 
     def _relaxed_inverse_step(self, e_f, lam):
         """(ĤᴴĤ + λ(f) I)⁻¹ Ĥᴴ E with the relaxed, per-frequency λ (F,)."""
-        hh = np.conj(np.swapaxes(self.h, 1, 2))
-        eye = np.eye(self.h.shape[2])[None]
-        return np.linalg.solve(hh @ self.h + lam[:, None, None] * eye, hh @ e_f[:, :, None])[:, :, 0]
+        h = self.frf.h
+        hh = np.conj(np.swapaxes(h, 1, 2))
+        eye = np.eye(h.shape[2])[None]
+        return np.linalg.solve(hh @ h + lam[:, None, None] * eye, hh @ e_f[:, :, None])[:, :, 0]
 
     def _step_for(self, error):
         """β Δu: the regularized inverse step on the current Ĥ, in band, faded at the ends, refined over the
-        record by ``cg_iter`` preconditioned conjugate-gradient iterations."""
+        record by ``cg_iter`` preconditioned conjugate-gradient iterations (:class:`~.cg_step.CGStep`)."""
         k = error.shape[0]
         if self.cg_iter == 0:
             e_f = np.fft.rfft(error, n=self.n_fft, axis=0)
-            lam = self._regularization(self._sigma2())                          # scalar, or (F,) once relaxed
+            lam = self._regularization(self.frf.sigma2())                      # scalar, or (F,) once relaxed
             du_f = (self._relaxed_inverse_step(e_f, lam) if np.ndim(lam) else self._inverse_step(e_f)) \
-                * self.weight[:, None]
+                * self.frf.weight[:, None]
             return self.step * np.fft.irfft(du_f, n=self.n_fft, axis=0)[:k] * self.fade
-        return self.step * self._confine(self._record_lsq(error))
+        return self.step * self.cg.confine(self.cg.solve(error, self._regularization(self.frf.sigma2())))
 
-    def _fft(self, x):
-        return sfft.rfft(x, n=self.n_fft, axis=0, workers=-1)
+    # ----------------------------------------------------------------------- tests: learning and the step
 
-    def _ifft(self, x, k):
-        return sfft.irfft(x, n=self.n_fft, axis=0, workers=-1)[:k]
-
-    def _confine(self, x, adjoint=False):
-        """B x: ``x`` (K, M) filtered by the band weight (zero phase) and faded at the record's ends; or Bᵀ x
-        (faded, then filtered: the filter is symmetric on the record, the fade diagonal, but they do not commute)."""
-        k = x.shape[0]
-        if adjoint:
-            x = x * self.fade
-        out = self._ifft(self._fft(x) * self.weight[:, None], k)
-        return out if adjoint else out * self.fade
-
-    def _through_model(self, du, adjoint=False):
-        """Ĥ du on the record (K, M) → (K, P), or the adjoint Ĥᴴ applied to (K, P) → (K, M), truncated to K rows."""
-        spec = self._fft(du)[:, :, None]
-        out = (np.conj(np.swapaxes(self.h, 1, 2)) @ spec) if adjoint else (self.h @ spec)
-        return self._ifft(out[:, :, 0], du.shape[0])
-
-    def _record_lsq(self, error):
-        """The drive change x (before B) from ``cg_iter`` preconditioned conjugate-gradient iterations on
-        (Aᵀ A + λ) x = Aᵀ e, A = Ĥ B on the record, started from the frequency-domain inverse;
-        λ = ε σ², the frequency-domain inverse's regularization (σ² = max|Ĥ|², or the largest singular
-        value squared for several channels), or once relaxed (``relax_epsilon``) λ(f) per frequency,
-        a zero-phase filter on the record.
-
-        The preconditioner is the normal operator's circulant approximation, per frequency
-        (W² ĤᴴĤ + λ I)⁻¹ (band weight W, λ per frequency when relaxed; the fades and the record's ends
-        left out): with W = 1 it is the frequency-domain inverse, so only what the record's ends change
-        is left to iterate on
-        (circulant preconditioning of Toeplitz least squares, Strang 1986, T. Chan 1988). Measured:
-        10 iterations reach what 30 plain CG iterations did on the zoo and the MIMO cars, in 50
-        instead of 120 FFT round trips."""
-        k = error.shape[0]
-        lam = self._regularization(self._sigma2())                              # scalar, or (F,) once relaxed
-        per_bin = np.ndim(lam) > 0
-        lam_b = lam[:, None, None] if per_bin else lam
-        hh = np.conj(np.swapaxes(self.h, 1, 2))                                 # (F, M, P)
-        gram = hh @ self.h                                                      # (F, M, M)
-        eye = np.eye(self.h.shape[2])[None]
-        start = np.linalg.solve(gram + lam_b * eye, hh @ self._fft(error)[:, :, None])[:, :, 0]
-        x = self._ifft(start, k)                                                # the frequency-domain inverse
-        circulant_inv = np.linalg.inv(self.weight[:, None, None] ** 2 * gram + lam_b * eye)
-        del gram, hh, start
-
-        def precondition(v):
-            return self._ifft((circulant_inv @ self._fft(v)[:, :, None])[:, :, 0], k)
-
-        def normal(v):
-            if not per_bin:
-                return self._confine(self._through_model(self._through_model(self._confine(v)), adjoint=True),
-                                     adjoint=True) + lam * v
-            # λ(f) as a zero-phase filter on the record, summed with Bᵀ's band filter before one inverse FFT
-            v_f = self._fft(v)
-            z = self._through_model(self._through_model(self._ifft(v_f * self.weight[:, None], k) * self.fade),
-                                    adjoint=True)
-            return self._ifft(self._fft(z * self.fade) * self.weight[:, None] + lam[:, None] * v_f, k)
-
-        r = self._confine(self._through_model(error, adjoint=True), adjoint=True) - normal(x)
-        z = precondition(r)
-        p = z.copy()
-        rz = float(np.vdot(r, z))
-        for _ in range(self.cg_iter):
-            if rz <= 0:
-                break
-            q = normal(p)
-            alpha = rz / float(np.vdot(p, q))
-            x = x + alpha * p
-            r = r - alpha * q
-            z = precondition(r)
-            rz, rz_old = float(np.vdot(r, z)), rz
-            p = z + (rz / rz_old) * p
-        return x
+    def _learn(self, drive, error):
+        """The FRF's secant update from the last test to this one (the blocked form keeps this test as the
+        last one itself only without an Anderson step, whose buffers keep it otherwise)."""
+        if self.is_blocked:
+            self.frf.learn_blocked(drive, error, keep=self.depth == 0)
+        else:
+            self.frf.learn(drive, error, measure=bool(self.relax_epsilon))
 
     def _anderson(self, drive, error):
-        """(u*, e*): the drive and error extrapolated from the recent tests, γ fitted per window.
-
-        The past tests live in ring buffers (depth, K, ·) — float32 in the blocked form — and the
-        per-window normal equations and the extrapolation are compiled loops over them (no
-        temporary of the record's size per past test)."""
-        order = np.asarray(self._slots, dtype=np.int64)                         # oldest first
-        if order.size:
-            windows = (self._win_start, self._win_len, self._win_phi, self._win_offset)
-            n_w = self._win_start.size
-            a, b = np.zeros((n_w, order.size, order.size)), np.zeros((n_w, order.size))
-            run_all([partial(_anderson_normal, error, self._past_e, order, *windows, w0, w1, a, b)
-                     for w0, w1 in split(n_w, n_threads())])                     # the windows in chunks
-            reg = (1e-6 * np.trace(a, axis1=1, axis2=2) + 1e-300)[:, None, None] * np.eye(order.size)[None]
-            gamma = np.linalg.solve(a + reg, b[:, :, None])[:, :, 0]             # (W, m)
-            u_star, e_star = np.empty_like(drive), np.empty_like(error)
-            run_all([partial(_anderson_extrapolate, x, past, order, gamma, *windows, out)   # u* and e* at once
-                     for x, past, out in ((drive, self._past_u, u_star), (error, self._past_e, e_star))])
-        else:
-            u_star, e_star = drive, error
+        """(u*, e*): the drive and error extrapolated from the recent tests (:class:`~.anderson.AndersonAccelerator`);
+        this test is kept for the next ones."""
+        u_star, e_star = self.anderson.extrapolate(drive, error)
         self._remember(drive, error)
         return u_star, e_star
 
     def _remember(self, drive, error):
-        """Store a test in the ring buffers of the Anderson step (the oldest of ``depth`` goes)."""
-        if self._past_u is None:
-            dtype = np.float32 if self.is_blocked else np.float64
-            self._past_u = np.empty((self.depth,) + drive.shape, dtype=dtype)
-            self._past_e = np.empty((self.depth,) + error.shape, dtype=dtype)
-        slot = len(self._slots) if len(self._slots) < self.depth else self._slots.pop(0)
-        self._past_u[slot] = drive
-        self._past_e[slot] = error
-        self._slots.append(slot)
-        if self.is_blocked:          # the blocked secant's "last test": views of the stored (float32) copy
-            self.previous = (self._past_u[slot], self._past_e[slot])
+        """Keep a test in the Anderson step's buffers; in the blocked form the stored (float32) copy is also the
+        FRF's last test."""
+        kept = self.anderson.remember(drive, error)
+        if self.is_blocked:
+            self.frf.previous = kept
 
     def rejected(self, drive, error):
         """A test the loop rolled back is still a measurement of the plant: with ``on_rollback="learn"``
@@ -527,48 +355,11 @@ class AdaptiveInverseFRF(UpdateLaw):
         if self.on_rollback == "forget":
             self.reset_memory()
             return
-        if self.is_blocked:
-            self._blocked_learn(drive, error)
-        else:
-            self._learn(drive, error)
-            self._reverse_next = True     # the next pair (rolled-back test -> best) is this one reversed
+        self._learn(drive, error)
+        if not self.is_blocked:
+            self.frf.reverse_next = True      # the next pair (rolled-back test -> best) is this one reversed
         if self.depth:
             self._remember(drive, error)
-
-    def _learn(self, drive, error):
-        """The secant update of Ĥ from the last test to this one (exact form)."""
-        response = self.target - error
-        u_f = np.fft.rfft(drive, n=self.n_fft, axis=0)
-        y_f = np.fft.rfft(response, n=self.n_fft, axis=0)
-        if self.previous is not None:
-            du, dy = u_f - self.previous[0], y_f - self.previous[1]
-            if self.relax_epsilon and not self._reverse_next:   # a pair Ĥ has learned says nothing of its error
-                self._measure_model_error(du, dy)
-            if self.update != "none":
-                (self._secant if self.update == "broyden" else self._least_squares)(du, dy)
-        self.previous = (u_f, y_f)
-        self._reverse_next = False
-
-    def _measure_model_error(self, du, dy):
-        """δ(f)² = S|ΔY − Ĥ ΔU|² / S|Ĥ ΔU|² (S: the secant's frequency smoothing, sums over the outputs): how
-        far the current Ĥ (before it learns from this pair) mispredicted the response to the last drive change."""
-        predicted = (self.h @ du[:, :, None])[:, :, 0]
-        miss = self._smooth(np.sum(np.abs(dy - predicted) ** 2, axis=1))
-        said = self._smooth(np.sum(np.abs(predicted) ** 2, axis=1))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            self.model_error2 = np.where(said > 0, miss / said, np.inf)
-
-    def _regularization(self, sig2: float):
-        """λ: ε σ², or per frequency once a test has measured δ (``relax_epsilon``) |Ĥ|² δ² clipped to
-        [:data:`MMSE_FLOOR` σ², σ²] (``"mmse"``) or min(ε σ², |Ĥ|² δ²) (True); |Ĥ|² is the mean squared
-        singular value, ‖Ĥ‖²_F / min(M, P)."""
-        lam = self.epsilon * sig2
-        if not self.relax_epsilon or self.model_error2 is None:
-            return lam
-        gain2 = np.sum(np.abs(self.h) ** 2, axis=(1, 2)) / min(self.h.shape[1:])
-        if self.relax_epsilon == "mmse":        # the minimum-mean-square λ, either way of ε σ²
-            return np.clip(gain2 * self.model_error2, MMSE_FLOOR * sig2, sig2)
-        return np.minimum(lam, gain2 * self.model_error2)
 
     def correction(self, drive, error):
         self.corrections += 1
@@ -589,7 +380,7 @@ class AdaptiveInverseFRF(UpdateLaw):
     # ----------------------------------------------------------------------- blocked form (long records)
 
     def _blocked_correction(self, drive, error):
-        self._blocked_learn(drive, error)
+        self._learn(drive, error)
         if self.depth == 0:
             return self._blocked_step(error)
         u_star, e_star = self._anderson(drive, error)                          # sets previous: this test
@@ -599,43 +390,10 @@ class AdaptiveInverseFRF(UpdateLaw):
         u_star += self._blocked_step(e_star)
         return u_star
 
-    def _blocked_learn(self, drive, error):
-        """The secant update of Ĥ from the last test to this one (blocked form: Welch sums on the grid)."""
-        if self.update != "none" and self.previous is not None:
-            du = np.subtract(drive, self.previous[0], dtype=np.float32)         # float32 like the stored tests
-            dy = np.subtract(self.previous[1], error, dtype=np.float32)         # Δy = Δ(target − e) = −Δe
-            syu, suu = welch_sums(du, dy, self.n_fft, bins=self._secant_bins)  # Ĥ = Ĥ₀ where the band weight is 0
-            del du, dy
-            w = self._pair_scale(np.real(np.trace(suu[:self._secant_bins], axis1=1, axis2=2)))
-            syu, suu = self._smooth(syu * w), self._smooth(suu * w)
-            if self.update == "lsq":
-                self.syu += syu
-                self.suu += suu
-                self._solve_lsq()
-            else:                                                               # Broyden from the last pair
-                num = syu - self.h @ suu
-                den = np.real(np.trace(suu, axis1=1, axis2=2))
-                delta = 1e-6 * den.max() if den.max() > 0 else 1.0
-                self.h = self.h + self.weight[:, None, None] * num / (den + delta)[:, None, None]
-                self.updates += 1
-        if self.depth == 0:
-            self.previous = (drive.astype(np.float32), error.astype(np.float32))
-
-    def _solve_lsq(self):
-        power = np.real(np.trace(self.suu, axis1=1, axis2=2))
-        lam = (1e-3 * power.max() if power.max() > 0 else 1.0)
-        eye = np.eye(self.h.shape[2])[None]
-        rhs = self.syu + lam * self.h0
-        fit = np.swapaxes(np.linalg.solve(np.swapaxes(self.suu + lam * eye, 1, 2).conj(),
-                                          np.swapaxes(rhs, 1, 2).conj()), 1, 2).conj()
-        w = self.weight[:, None, None]
-        self.h = w * fit + (1 - w) * self.h0
-        self.updates += 1
-
     def _inverse_bank(self):
         """G = W (ĤᴴĤ + ε σ²I)⁻¹ Ĥᴴ on the block grid, (F, M, P)."""
-        bank = tikhonov_inverse(self.h, self.epsilon, block=4096)
-        bank *= self.weight[:, None, None]
+        bank = tikhonov_inverse(self.frf.h, self.epsilon, block=4096)
+        bank *= self.frf.weight[:, None, None]
         return bank
 
     def _blocked_step(self, error):
@@ -654,53 +412,4 @@ class AdaptiveInverseFRF(UpdateLaw):
                 "relax_option": self.relax_option,
                 "pair_weight": self.pair_weight, "mean_gate_db": self.mean_gate_db,
                 "first_step_mean_left_on": list(getattr(self, "mean_gated_outputs", [])),
-                "secant_updates": int(getattr(self, "updates", 0))}
-
-
-@numba.njit(cache=True, nogil=True)
-def _anderson_normal(err, past_e, order, start, length, phi, offset, w0, w1, a, b):
-    """Windows w0 … w1 − 1 of (a, b), zero on entry: A_ij = Σ_k φ_w(k) Σ_p Δe_i Δe_j and
-    b_i = Σ_k φ_w(k) Σ_p Δe_i e, Δe_i = e − e_(order[i]) (threads: chunks of the windows)."""
-    m, p_n = order.size, err.shape[1]
-    de = np.empty(m)
-    for w in range(w0, w1):
-        for r in range(length[w]):
-            k = start[w] + r
-            ph = phi[offset[w] + r]
-            for p in range(p_n):
-                e = err[k, p]
-                for i in range(m):
-                    de[i] = e - past_e[order[i], k, p]
-                for i in range(m):
-                    b[w, i] += ph * de[i] * e
-                    for j in range(i + 1):
-                        a[w, i, j] += ph * de[i] * de[j]
-        for i in range(m):
-            for j in range(i):
-                a[w, j, i] = a[w, i, j]
-
-
-@numba.njit(cache=True, nogil=True)
-def _anderson_extrapolate(x, past, order, gamma, start, length, phi, offset, out):
-    """out = x − Σ_w φ_w Σ_i γ_wi (x − x_i) (Σ_w φ_w = 1 at every row): u* from the drives, e* from the
-    errors (threads: one array each); the even windows, then the odd ones (windows overlap only their
-    neighbours). Compiled loops without numba's parallel ones, which run Python code
-    (``_numba_unpickle``) at every call, where Ctrl-C has to wait (see ``cli._sigint``)."""
-    for k in range(x.shape[0]):
-        for c in range(x.shape[1]):
-            out[k, c] = x[k, c]
-    m = order.size
-    n_half = (start.size + 1) // 2
-    for parity in range(2):
-        for h in range(n_half):
-            w = 2 * h + parity
-            if w >= start.size:
-                continue
-            for r in range(length[w]):
-                k = start[w] + r
-                ph = phi[offset[w] + r]
-                for c in range(x.shape[1]):
-                    acc = 0.0
-                    for i in range(m):
-                        acc += gamma[w, i] * (x[k, c] - past[order[i], k, c])
-                    out[k, c] -= ph * acc
+                "secant_updates": int(getattr(self.frf, "updates", 0))}
