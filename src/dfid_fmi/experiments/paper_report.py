@@ -2,14 +2,14 @@
 
 Every number in the prose is computed here from the results table, the runs or the models
 (:class:`~.paper.PaperRuns`); the paper's own iteration counts are cited from
-:data:`~.paper.PAPER_FIGURES`.
+:data:`~.paper_settings.PAPER_FIGURES`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .paper import ITERATIONS_COLUMN, PAPER_FIGURES, PAPER_MU, Y_B
+from .paper_settings import ITERATIONS_COLUMN, PAPER_FIGURES, PAPER_MU, Y_B
 
 __all__ = ["results_markdown", "write_report", "threshold_db", "mean_removed_offset_db", "energy_below_hz",
            "gain_below_peak_db", "pulse_memory_s", "step_probe_outcome"]

@@ -4,7 +4,7 @@ Everything that differs between FMI 2.0 and FMI 3.0 (fmpy's class, the logger ca
 spelling of the state, setter and initialization calls, configuration mode, the C functions and
 numba loop of the fast playback) lives in one adapter per version: :class:`Fmi2Adapter` and
 :class:`Fmi3Adapter` for co-simulation, :class:`~dfid_fmi.rig.me.Fmi2MEAdapter` and
-:class:`~dfid_fmi.rig.me.Fmi3MEAdapter` for model exchange. :func:`fmi_adapter` picks one when
+:class:`~dfid_fmi.rig.me.Fmi3MEAdapter` for model exchange. :func:`~dfid_fmi.rig.adapter_choice.fmi_adapter` picks one when
 the FMU is opened; :class:`FmuRig` itself is version- and kind-free.
 """
 
@@ -14,10 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FmuKindError
 from . import _fastloop as fl
 
-__all__ = ["FmiAdapter", "Fmi2Adapter", "Fmi3Adapter", "fmi_adapter", "INTERFACES"]
+__all__ = ["FmiAdapter", "Fmi2Adapter", "Fmi3Adapter", "INTERFACES", "CS_ADAPTERS"]
 
 #: values of FmuRig's ``interface`` option
 INTERFACES = ("auto", "cs", "me")
@@ -32,7 +31,7 @@ class FmiAdapter:
     Subclasses supply what differs: the fmpy class and logger callback (``_new_slave``), the C
     functions and numba loop of the fast playback (``_fast_kit``, ``_io_args``),
     :meth:`initialize`, :meth:`set_start_value`, the fmpy getters (:meth:`get_values`) and the
-    step of the fmpy loop (``_fmpy_step``). Use :func:`fmi_adapter` to get the adapter for a
+    step of the fmpy loop (``_fmpy_step``). Use :func:`~dfid_fmi.rig.adapter_choice.fmi_adapter` to get the adapter for a
     model description.
 
     Parameters
@@ -348,45 +347,5 @@ class Fmi3Adapter(FmiAdapter):
         return (fl.PHASE_TERMINATE, -1) if self.do_step(t, h) else (0, -1)
 
 
-_CS_ADAPTERS = {2: Fmi2Adapter, 3: Fmi3Adapter}
-
-
-def _kinds_text(md) -> str:
-    kinds = [k for k, p in (("co-simulation", md.coSimulation), ("model exchange", md.modelExchange),
-                            ("scheduled execution", getattr(md, "scheduledExecution", None))) if p]
-    return " and ".join(kinds) or "no known interface"
-
-
-def fmi_adapter(md, path: Path, log, *, interface: str = "auto", **options) -> FmiAdapter:
-    """The adapter for the FMI version and kind of model description ``md`` (of FMU ``path``).
-
-    Parameters
-    ----------
-    interface : {"auto", "cs", "me"}
-        Which interface to play: "auto" takes co-simulation when the FMU has it, else model
-        exchange.
-    options
-        Passed to a model-exchange adapter (``me_substeps``).
-
-    Raises
-    ------
-    FmuKindError
-        FMI 1.0 (or an unknown version), no usable interface (scheduled execution only, or the
-        interface asked for is missing), or a model-exchange FMU with event indicators.
-    """
-    major = md.fmiVersion.split(".")[0]
-    if major not in ("2", "3"):
-        raise FmuKindError(f"{path} is an FMI {md.fmiVersion} FMU; FmuRig plays FMI 2.0 and 3.0 FMUs")
-    if interface == "auto":
-        interface = "cs" if md.coSimulation is not None else "me" if md.modelExchange is not None else None
-    part = {"cs": md.coSimulation, "me": md.modelExchange, None: None}[interface]
-    if part is None:
-        wanted = {"cs": "co-simulation", "me": "model exchange", None: "co-simulation or model exchange"}[interface]
-        raise FmuKindError(f"{path} is a {_kinds_text(md)} FMU without {wanted}; FmuRig plays FMI 2.0 and "
-                           "3.0 co-simulation and model-exchange FMUs. Export the model as co-simulation or "
-                           "model exchange to use it as a rig")
-    if interface == "cs":
-        return _CS_ADAPTERS[int(major)](log, md=md, path=path)
-    from .me import me_adapter
-
-    return me_adapter(int(major), md, path, log, **options)
+#: the co-simulation adapter per FMI major version
+CS_ADAPTERS = {2: Fmi2Adapter, 3: Fmi3Adapter}

@@ -30,7 +30,8 @@ import numpy as np
 
 from ..errors import DfidConfigError, DivergenceError, FmuLoadError, NotRepeatableError, StepError, VariableError
 from . import _fastloop as fl
-from .adapters import INTERFACES, Fmi2Adapter, Fmi3Adapter, FmiAdapter, fmi_adapter
+from .adapter_choice import fmi_adapter
+from .adapters import INTERFACES, Fmi2Adapter, Fmi3Adapter, FmiAdapter
 from .archive import extract_fmu, read_fmu_description
 from .base import Rig, as_seconds
 from .divergence import DIVERGENCE_FACTOR, GROWTH_FACTOR, DivergenceMonitor, likely_cause, oscillates

@@ -44,6 +44,7 @@ import numpy as np
 
 from ..errors import DfidConfigError
 from ._base import DEFAULT_KINDS
+from .registry import ZOO, zoo_rig
 
 __all__ = ["ZooTargets", "zoo_targets", "TARGET_KINDS", "SPECTRA", "response_shape"]
 
@@ -238,8 +239,6 @@ def zoo_targets(name: str, duration_s: float = 20.0, seed: int = 0) -> ZooTarget
         drives in ``.drives`` (K, M) [input units]: ``zoo_rig(name).play(drives[kind])`` returns
         ``targets[kind]`` bit for bit.
     """
-    from . import ZOO, zoo_rig
-
     if name not in ZOO:
         raise DfidConfigError(f"unknown zoo plant {name!r}; available: {sorted(ZOO)}", field="name")
     zp = ZOO[name]
