@@ -83,8 +83,6 @@ def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None 
         Missing/empty file, no ``time`` column, missing channel (the message lists the columns),
         non-numeric, NaN/inf, non-uniform or mismatched time step.
     """
-    import pandas as pd
-
     path = Path(path)
     if not path.is_file():
         raise TimeSeriesError(f"time-history file not found: {path}"
@@ -92,15 +90,7 @@ def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None 
     layout = _layout_problem(path)
     if layout:
         raise TimeSeriesError(f"{path}: {layout}")
-    try:
-        df = _read_csv_chunked(path, progress, progress_interval_s)
-    except pd.errors.EmptyDataError:
-        raise TimeSeriesError(f"{path} is empty") from None
-    except UnicodeDecodeError as exc:
-        raise TimeSeriesError(f"{path} is not UTF-8 text (byte {exc.object[exc.start:exc.start + 1].hex()} at "
-                              f"offset {exc.start}): save it as a UTF-8 CSV file") from None
-    except pd.errors.ParserError as exc:
-        raise TimeSeriesError(f"{path} is not a readable CSV file: {' '.join(str(exc).split())}") from None
+    df = _read_frame(path, progress, progress_interval_s)
     cols = [str(c).strip() for c in df.columns]
     df.columns = cols
     if not cols or cols[0].lower() != "time":
@@ -113,8 +103,32 @@ def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None 
         raise TimeSeriesError(f"{path} has no column(s) {missing}; its columns are {cols[1:]}")
     if not names:
         raise TimeSeriesError(f"{path} has no data column after 'time'")
+    t, data = _numeric_columns(path, df, cols[0], names)
+    _check_time_step(path, t, step_size, rtol)
+    return t, data, names
+
+
+def _read_frame(path: Path, progress: bool, progress_interval_s):
+    """The CSV file as a DataFrame; an empty, non-UTF-8 or unparsable file is a :class:`TimeSeriesError`."""
+    import pandas as pd
+
     try:
-        t = pd.to_numeric(df[cols[0]], errors="raise").to_numpy(dtype=np.float64)
+        return _read_csv_chunked(path, progress, progress_interval_s)
+    except pd.errors.EmptyDataError:
+        raise TimeSeriesError(f"{path} is empty") from None
+    except UnicodeDecodeError as exc:
+        raise TimeSeriesError(f"{path} is not UTF-8 text (byte {exc.object[exc.start:exc.start + 1].hex()} at "
+                              f"offset {exc.start}): save it as a UTF-8 CSV file") from None
+    except pd.errors.ParserError as exc:
+        raise TimeSeriesError(f"{path} is not a readable CSV file: {' '.join(str(exc).split())}") from None
+
+
+def _numeric_columns(path: Path, df, time_col: str, names):
+    """``(time, data)`` as float64 arrays; a non-numeric or non-finite value is a :class:`TimeSeriesError`."""
+    import pandas as pd
+
+    try:
+        t = pd.to_numeric(df[time_col], errors="raise").to_numpy(dtype=np.float64)
         data = np.column_stack([pd.to_numeric(df[n], errors="raise").to_numpy(dtype=np.float64) for n in names])
     except (ValueError, TypeError) as exc:
         raise TimeSeriesError(f"{path} holds non-numeric values: {exc}") from None
@@ -125,6 +139,11 @@ def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None 
             row = int(np.argmax(bad))
             raise TimeSeriesError(f"{path}: column {name!r} has {int(bad.sum())} NaN/inf value(s), the first at "
                                   f"data row {row} (time {format(t[row], '.6g') if j else 'n/a'})")
+    return t, data
+
+
+def _check_time_step(path: Path, t, step_size, rtol: float) -> None:
+    """A uniform, increasing time step (within ``rtol``), ``step_size`` when given, or a :class:`TimeSeriesError`."""
     dt = np.diff(t)
     h = float(np.median(dt))
     if not h > 0:
@@ -136,7 +155,6 @@ def read_timeseries_csv(path: str | os.PathLike, channels: Sequence[str] | None 
                               f"{row + 1} (t = {t[row]:g} s), median step {h:g} s")
     if step_size is not None and abs(h - step_size) > rtol * step_size:
         raise TimeSeriesError(f"{path} has a time step of {h:g} s but the rig's step is {step_size:g} s")
-    return t, data, names
 
 
 #: what dfid reads: fields separated by ",", "." as the decimal point
