@@ -647,6 +647,48 @@ def prepare_target(source, *, channels=None, scale=None, detrend=None, band=None
     import pandas as pd
 
     cmap = _channel_map(channels)
+    opts = _checked_options(detrend=detrend, band=band, crop=crop, fade=fade, step_size=step_size, window_s=window_s,
+                            crossfade_s=crossfade_s, damage_exponent=damage_exponent, keep_damage=keep_damage,
+                            scale=scale, rest=rest)
+    band, crop, fade, step_size, scale, rests = (opts[k] for k in ("band", "crop", "fade", "step_size", "scale", "rest"))
+    chans, label, names, raw, factors, units, steps = _read_channels(source, cmap, scale, rests)
+    fmu_note = None
+    if fmu is not None:
+        _, step_size, fmu_note = _fmu_check(fmu, names, step_size)
+    if step_size is None:
+        from .daq import recording_frame
+
+        recording_frame(chans)                       # one rate, or its one-line error
+        step_size = 1.0 / chans[0].rate_hz
+    nyq = 0.5 / step_size
+    if band is not None and band[1] >= nyq:
+        _fail("band", f"upper edge {band[1]:g} Hz is at or above the Nyquist frequency {nyq:g} Hz of the step "
+                      f"{step_size:g} s")
+    if any(factors[n] != 1.0 for n in names):
+        steps.append(("scale", ", ".join(f"{n} x {factors[n]:g}" + (f" (unit {units[n]} kept)" if units[n] else "")
+                                         for n in names if factors[n] != 1.0)))
+    t, x = _on_one_grid(names, raw, factors, step_size, steps)
+    t, x = _cropped(t, x, crop, step_size, steps)
+    x = _filtered(x, detrend, band, step_size, steps)
+    if fade is not None and 2 * int(round(fade / step_size)) > len(t):
+        _fail("fade", f"{fade:g} s at both ends is longer than the record ({len(t) * step_size:g} s)")
+    before = np.ascontiguousarray(x)
+    x, segs, info, removed = _edited(x, before, t, step_size, opts, steps)
+    if fade is not None:
+        x = _faded(x, fade, step_size, names, rests, steps)
+    if fmu_note:
+        steps.append(("FMU check", fmu_note))
+    cuts = _cut_table(segs, info["fades"], t, step_size)
+    report = _report(before, x, names, raw, factors, units, step_size, segs, info, x.shape[0] / before.shape[0])
+    frame = pd.DataFrame(x, columns=names, index=pd.Index(step_size * np.arange(x.shape[0]), name="time"))
+    before_df = pd.DataFrame(before, columns=names, index=pd.Index(t, name="time"))
+    return PreparedTarget(frame=frame, before=before_df, raw=raw, cuts=cuts, report=report, steps=steps,
+                          removed=removed, step_size=step_size, source=label, units=units)
+
+
+def _checked_options(*, detrend, band, crop, fade, step_size, window_s, crossfade_s, damage_exponent, keep_damage,
+                     scale, rest) -> dict:
+    """:func:`prepare_target`'s options checked and parsed (an option out of range: its one-line error)."""
     if detrend is not None and detrend not in DETRENDS:
         _fail("detrend", f"must be one of {sorted(DETRENDS)}, got {detrend!r}")
     band = _pair(band, "band", "LOW:HIGH in Hz")
@@ -666,7 +708,14 @@ def prepare_target(source, *, channels=None, scale=None, detrend=None, band=None
     for k, v in scale.items():
         scale[k] = _number(v, "scale", positive=False)
     rests = {str(k): _number(v, "rest", positive=False) for k, v in dict(rest or {}).items()}
+    return {"band": band, "crop": crop, "fade": fade, "step_size": step_size, "window_s": window_s,
+            "crossfade_s": crossfade_s, "damage_exponent": damage_exponent, "keep_damage": keep_damage,
+            "scale": scale, "rest": rests}
 
+
+def _read_channels(source, cmap, scale: dict, rests: dict):
+    """``(channels, label, names, raw by name, factors, units, steps)``: the recording's channels, renamed, with the
+    scale and rest options checked against them; ``steps`` starts with the "read" step."""
     chans, label = _recording(source, None if cmap is None else list(cmap))
     cmap = cmap or {c.name: c.name for c in chans}
     names = [cmap[c.name] for c in chans]
@@ -685,21 +734,11 @@ def prepare_target(source, *, channels=None, scale=None, detrend=None, band=None
     for c in chans:
         if c.samples.size < 2 or not np.all(np.isfinite(c.samples)):
             raise TimeSeriesError(f"{label}: channel {c.name!r} has fewer than 2 samples or NaN/inf values")
-    fmu_note = None
-    if fmu is not None:
-        _, step_size, fmu_note = _fmu_check(fmu, names, step_size)
-    if step_size is None:
-        from .daq import recording_frame
+    return chans, label, names, raw, factors, units, steps
 
-        recording_frame(chans)                       # one rate, or its one-line error
-        step_size = 1.0 / chans[0].rate_hz
-    nyq = 0.5 / step_size
-    if band is not None and band[1] >= nyq:
-        _fail("band", f"upper edge {band[1]:g} Hz is at or above the Nyquist frequency {nyq:g} Hz of the step "
-                      f"{step_size:g} s")
-    if any(factors[n] != 1.0 for n in names):
-        steps.append(("scale", ", ".join(f"{n} x {factors[n]:g}" + (f" (unit {units[n]} kept)" if units[n] else "")
-                                         for n in names if factors[n] != 1.0)))
+
+def _on_one_grid(names, raw, factors, step_size: float, steps: list):
+    """``(t, x)``: every channel scaled and resampled to ``step_size`` (polyphase), over the time they share."""
     cols, t0s = [], []
     notes = []
     for n in names:
@@ -720,15 +759,26 @@ def prepare_target(source, *, channels=None, scale=None, detrend=None, band=None
     if notes:
         steps.append(("resample", f"to {step_size:g} s ({1 / step_size:g} Hz), polyphase anti-alias FIR: "
                                   + ", ".join(notes)))
-    if crop is not None:
-        if crop[0] < t[0] - 1e-9 or crop[1] > t[-1] + step_size * (1 + 1e-9):
-            _fail("crop", f"{crop[0]:g}:{crop[1]:g} s is outside the record, {t[0]:g} to {t[-1]:g} s")
-        i0 = int(np.ceil((crop[0] - t[0]) / step_size - 1e-9))
-        i1 = int(np.floor((crop[1] - t[0]) / step_size + 1e-9))
-        if i1 - i0 < 2:
-            _fail("crop", f"{crop[0]:g}:{crop[1]:g} s holds fewer than 2 samples at the step {step_size:g} s")
-        t, x = t[i0:i1], x[i0:i1]
-        steps.append(("crop", f"{crop[0]:g} to {crop[1]:g} s ({len(t)} samples)"))
+    return t, x
+
+
+def _cropped(t, x, crop, step_size: float, steps: list):
+    """``(t, x)`` within ``crop`` (None: unchanged)."""
+    if crop is None:
+        return t, x
+    if crop[0] < t[0] - 1e-9 or crop[1] > t[-1] + step_size * (1 + 1e-9):
+        _fail("crop", f"{crop[0]:g}:{crop[1]:g} s is outside the record, {t[0]:g} to {t[-1]:g} s")
+    i0 = int(np.ceil((crop[0] - t[0]) / step_size - 1e-9))
+    i1 = int(np.floor((crop[1] - t[0]) / step_size + 1e-9))
+    if i1 - i0 < 2:
+        _fail("crop", f"{crop[0]:g}:{crop[1]:g} s holds fewer than 2 samples at the step {step_size:g} s")
+    t, x = t[i0:i1], x[i0:i1]
+    steps.append(("crop", f"{crop[0]:g} to {crop[1]:g} s ({len(t)} samples)"))
+    return t, x
+
+
+def _filtered(x, detrend, band, step_size: float, steps: list):
+    """``x`` detrended and band-filtered as asked."""
     if detrend is not None:
         from scipy.signal import detrend as _detrend
 
@@ -739,45 +789,47 @@ def prepare_target(source, *, channels=None, scale=None, detrend=None, band=None
         steps.append(("band", f"{band[0]:g} to {band[1]:g} Hz, Butterworth order {BAND_ORDER} forward and "
                               "backward (zero phase)" if band[0] > 0 else
                       f"low-pass {band[1]:g} Hz, Butterworth order {BAND_ORDER} forward and backward (zero phase)"))
-    if fade is not None and 2 * int(round(fade / step_size)) > len(t):
-        _fail("fade", f"{fade:g} s at both ends is longer than the record ({len(t) * step_size:g} s)")
-    before = np.ascontiguousarray(x)
+    return x
+
+
+def _edited(x, before, t, step_size: float, opts: dict, steps: list):
+    """``(x, segments, info, removed intervals)``: the fatigue edit of ``before`` (``x`` contiguous) when
+    ``keep_damage`` asks for one, else ``x`` whole."""
     segs, info, removed = [[0, len(t)]], {"fades": [0]}, []
-    if keep_damage is not None:
-        x, segs, info = fatigue_edit(before, step_size, keep_damage, window_s=window_s, crossfade_s=crossfade_s,
-                                     damage_exponent=damage_exponent,
-                                     low_hz=band[0] if band is not None and band[0] > 0 else None)
-        prev = 0
-        for s, e in segs:
-            if s > prev:
-                removed.append((float(t[prev]), float(t[s - 1] + step_size)))
-            prev = e
-        if prev < len(t):
-            removed.append((float(t[prev]), float(t[-1] + step_size)))
-        steps.append(("fatigue edit", f"keep {100 * keep_damage:g} % of every channel's pseudo-damage (rainflow, "
-                                      f"exponent {damage_exponent:g}): windows of {info['window'] * step_size:g} s, "
-                                      f"{info['kept_windows']} of {info['windows']} kept in {len(segs)} segment(s), "
-                                      f"joined with {info['crossfade'] * step_size:g} s raised-cosine crossfades"
-                                      + ("; nothing cut: no selection short of every window keeps that share "
-                                         "(cycles longer than a window carry the damage: try a longer --window)"
-                                         if info.get("kept_all") else "")))
-    if fade is not None:
-        n = int(round(fade / step_size))
-        if 2 * n > x.shape[0]:
-            _fail("fade", f"{fade:g} s at both ends is longer than the edited record ({x.shape[0] * step_size:g} s)")
-        w = _raised_cosine(n)[:, None]
-        x = np.array(x)
-        rest = np.array([rests.get(nm, mean) for nm, mean in zip(names, x.mean(axis=0))])
-        x[:n] = rest + w * (x[:n] - rest)
-        x[x.shape[0] - n:] = rest + w[::-1] * (x[x.shape[0] - n:] - rest)
-        steps.append(("fade", f"{fade:g} s raised cosine from the rest value at the start and back to it at the "
-                              "end: " + ", ".join(f"{nm} {r:g}" + ("" if nm in rests else " (its mean)")
-                                                  for nm, r in zip(names, rest))))
-    if fmu_note:
-        steps.append(("FMU check", fmu_note))
-    cuts = _cut_table(segs, info["fades"], t, step_size)
-    report = _report(before, x, names, raw, factors, units, step_size, segs, info, x.shape[0] / before.shape[0])
-    frame = pd.DataFrame(x, columns=names, index=pd.Index(step_size * np.arange(x.shape[0]), name="time"))
-    before_df = pd.DataFrame(before, columns=names, index=pd.Index(t, name="time"))
-    return PreparedTarget(frame=frame, before=before_df, raw=raw, cuts=cuts, report=report, steps=steps,
-                          removed=removed, step_size=step_size, source=label, units=units)
+    keep_damage, damage_exponent, band = opts["keep_damage"], opts["damage_exponent"], opts["band"]
+    if keep_damage is None:
+        return x, segs, info, removed
+    x, segs, info = fatigue_edit(before, step_size, keep_damage, window_s=opts["window_s"],
+                                 crossfade_s=opts["crossfade_s"], damage_exponent=damage_exponent,
+                                 low_hz=band[0] if band is not None and band[0] > 0 else None)
+    prev = 0
+    for s, e in segs:
+        if s > prev:
+            removed.append((float(t[prev]), float(t[s - 1] + step_size)))
+        prev = e
+    if prev < len(t):
+        removed.append((float(t[prev]), float(t[-1] + step_size)))
+    steps.append(("fatigue edit", f"keep {100 * keep_damage:g} % of every channel's pseudo-damage (rainflow, "
+                                  f"exponent {damage_exponent:g}): windows of {info['window'] * step_size:g} s, "
+                                  f"{info['kept_windows']} of {info['windows']} kept in {len(segs)} segment(s), "
+                                  f"joined with {info['crossfade'] * step_size:g} s raised-cosine crossfades"
+                                  + ("; nothing cut: no selection short of every window keeps that share "
+                                     "(cycles longer than a window carry the damage: try a longer --window)"
+                                     if info.get("kept_all") else "")))
+    return x, segs, info, removed
+
+
+def _faded(x, fade: float, step_size: float, names, rests: dict, steps: list):
+    """``x`` with raised-cosine fades of ``fade`` [s] from each channel's rest value and back to it."""
+    n = int(round(fade / step_size))
+    if 2 * n > x.shape[0]:
+        _fail("fade", f"{fade:g} s at both ends is longer than the edited record ({x.shape[0] * step_size:g} s)")
+    w = _raised_cosine(n)[:, None]
+    x = np.array(x)
+    rest = np.array([rests.get(nm, mean) for nm, mean in zip(names, x.mean(axis=0))])
+    x[:n] = rest + w * (x[:n] - rest)
+    x[x.shape[0] - n:] = rest + w[::-1] * (x[x.shape[0] - n:] - rest)
+    steps.append(("fade", f"{fade:g} s raised cosine from the rest value at the start and back to it at the "
+                          "end: " + ", ".join(f"{nm} {r:g}" + ("" if nm in rests else " (its mean)")
+                                              for nm, r in zip(names, rest))))
+    return x
