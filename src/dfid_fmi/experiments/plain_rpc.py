@@ -291,8 +291,6 @@ def identify_plain_rpc(rig, target, *, budget_s: float | None = None, limits=Non
         raise DfidConfigError(f"the target of shape {target.shape} does not fit the rig's outputs {list(rig.outputs)}",
                               field="target")
     h_s = rig.step_size
-    fs = 1.0 / h_s
-    m_n = len(rig.inputs)
     band = target_band_hz(target, h_s)
     dev_t = target - target.mean(axis=0)
     want = float(np.sqrt(np.mean(dev_t ** 2)))
@@ -302,26 +300,62 @@ def identify_plain_rpc(rig, target, *, budget_s: float | None = None, limits=Non
     from ..iterate.limits import DriveLimits
 
     limits = DriveLimits.with_declared(limits, rig)          # the rig's declared input ranges too, as run_dfid does
-    rec = RecordingRig(rig, limits)
-    rng = np.random.default_rng(seed)
+    st = _Stages(rig, RecordingRig(rig, limits), limits, np.random.default_rng(seed), band, progress)
+    # 1. level bursts: from a tiny level up to the pilot's response level
+    rest, pilot_rms, bursts = _level_bursts(st, pilot_level * want, burst_s, max_bursts)
+    # 2. the white pilot and its H1
+    pilot, f_p, h_p, coh_p, nper_p = _white_pilot(st, rest, pilot_rms, pilot_s, min_averages)
+    pilot_ratio = float(np.sqrt(np.mean(pilot[1] ** 2))) / (pilot_level * want)
+    # 3. the drive-shaped excitation, in the rig time left
+    n_x = int(round((budget_s - st.rec.rig_time_s) / h_s))
+    x, y_x = _shaped_excitation(st, rest, f_p, h_p, dev_t, want, n_x, nper_p, epsilon, floor_db)
+    st.say(f"pilot response {pilot_ratio:.2f} x its level; drive-shaped excitation {n_x * h_s:.3g} s, response rms "
+           f"{np.sqrt(np.mean(y_x ** 2)) / want:.2f} x the target's")
+    # 4. H1 of the excitation, segments lengthened towards four memories
+    info = {"band_hz": list(band), "bursts": bursts, "pilot_rms": pilot_rms.tolist(),
+            "pilot_s": pilot[0].shape[0] * h_s, "pilot_nperseg": nper_p, "pilot_response_ratio": pilot_ratio,
+            "excitation_s": n_x * h_s, "excitation_rms": np.sqrt(np.mean(x ** 2, axis=0)).tolist(),
+            "excitation_response_ratio": float(np.sqrt(np.mean(y_x ** 2)) / want)}
+    model = _final_h1(st, rest, x, y_x, min_averages, info,
+                      float(np.mean(coh_p[_in_band(f_p, band) & (f_p > 0)])), epsilon, floor_db)
+    rec = st.rec
+    return PlainRPCIdentification(model=model, rig_time_s=rec.rig_time_s, plays=rec.plays, peak_ratio=rec.peak_ratio,
+                                  info=info)
 
-    def project(u):
-        return u if limits is None or not limits.active() else limits.project(u, rig.inputs, h_s)
 
-    def say(text):
-        if progress:
+@dataclass
+class _Stages:
+    """What the stages of :func:`identify_plain_rpc` share: the rig, its recording wrapper, the limits, the random
+    generator (drawn from in the stages' order), the band and whether to say each stage."""
+
+    rig: object
+    rec: object
+    limits: object
+    rng: object
+    band: tuple
+    progress: bool
+
+    def project(self, u):
+        limits = self.limits
+        return u if limits is None or not limits.active() else limits.project(u, self.rig.inputs, self.rig.step_size)
+
+    def say(self, text):
+        if self.progress:
             print(f"plain-rpc identification: {text}", file=sys.stderr, flush=True)
 
-    # 1. level bursts: from a tiny level up to the pilot's response level
-    want_pilot = pilot_level * want
-    level = 1e-4 * _input_scale(rig, limits)
+
+def _level_bursts(st: _Stages, want_pilot: float, burst_s: float, max_bursts: int):
+    """``(rest, pilot rms per input, bursts)``: white bursts from a tiny level until the response is within a factor
+    2 of ``want_pilot`` (a burst the rig fails on: ten times lower)."""
+    rig, h_s = st.rig, st.rig.step_size
+    level = 1e-4 * _input_scale(rig, st.limits)
     rest, ratio, played, bursts = None, None, None, []
     for _ in range(max_bursts):
-        x = band_limited_noise(burst_s, h_s, band, 1.0, seed=rng.integers(2 ** 31), n_channels=m_n,
+        x = band_limited_noise(burst_s, h_s, st.band, 1.0, seed=st.rng.integers(2 ** 31), n_channels=len(rig.inputs),
                                fade_s=min(0.25, burst_s / 4)) * level
-        x = project(x)
+        x = st.project(x)
         try:
-            y = rec.play(x)
+            y = st.rec.play(x)
         except StepError:
             bursts.append({"level": level.tolist(), "failed": True})
             level = level / 10.0
@@ -337,32 +371,44 @@ def identify_plain_rpc(rig, target, *, budget_s: float | None = None, limits=Non
     if rest is None or not ratio:
         raise DfidConfigError("plain-rpc: the rig failed or did not respond on every level burst", field="rig")
     pilot_rms = played / ratio
-    say(f"band {band[1]:.3g} Hz, {len(bursts)} level burst(s), pilot rms "
-        + ", ".join(f"{r:.4g} {n}" for r, n in zip(pilot_rms, rig.inputs)))
+    st.say(f"band {st.band[1]:.3g} Hz, {len(bursts)} level burst(s), pilot rms "
+           + ", ".join(f"{r:.4g} {n}" for r, n in zip(pilot_rms, rig.inputs)))
+    return rest, pilot_rms, bursts
 
-    # 2. the white pilot and its H1
-    pilot = band_limited_noise(pilot_s, h_s, band, 1.0, seed=rng.integers(2 ** 31), n_channels=m_n,
+
+def _white_pilot(st: _Stages, rest, pilot_rms, pilot_s: float, min_averages: int):
+    """``((pilot, response re rest), f, H1, multiple coherence, segment)``: the white pilot and its H1."""
+    rig, h_s = st.rig, st.rig.step_size
+    pilot = band_limited_noise(pilot_s, h_s, st.band, 1.0, seed=st.rng.integers(2 ** 31), n_channels=len(rig.inputs),
                                fade_s=FADE_S) * pilot_rms
-    pilot = project(pilot)
-    y_p = rec.play(pilot) - rest
+    pilot = st.project(pilot)
+    y_p = st.rec.play(pilot) - rest
     nper_p = welch_segment(pilot.shape[0], min_averages=min_averages)
-    f_p, h_p, _, coh_p = _h1(pilot, y_p, fs, nper_p)
-    pilot_ratio = float(np.sqrt(np.mean(y_p ** 2))) / want_pilot
+    f_p, h_p, _, coh_p = _h1(pilot, y_p, 1.0 / h_s, nper_p)
+    return (pilot, y_p), f_p, h_p, coh_p, nper_p
 
-    # 3. the drive-shaped excitation, in the rig time left
-    n_x = int(round((budget_s - rec.rig_time_s) / h_s))
-    s_dd = _drive_psd(h_p, f_p, dev_t, fs, nper_p, band, epsilon, floor_db)
-    x = fade_and_scale(_random_phase(s_dd, f_p, n_x, fs, rng), 1.0, h_s, fade_s=FADE_S)
+
+def _shaped_excitation(st: _Stages, rest, f_p, h_p, dev_t, want: float, n_x: int, nper_p: int, epsilon: float,
+                       floor_db: float):
+    """``(x, response re rest)``: random-phase noise with the PSD of the drive the target needs through the pilot's
+    H1, at the level whose predicted response RMS is the target's."""
+    h_s = st.rig.step_size
+    fs = 1.0 / h_s
+    s_dd = _drive_psd(h_p, f_p, dev_t, fs, nper_p, st.band, epsilon, floor_db)
+    x = fade_and_scale(_random_phase(s_dd, f_p, n_x, fs, st.rng), 1.0, h_s, fade_s=FADE_S)
     x *= np.sqrt(np.mean(s_dd, axis=0) / max(float(np.mean(s_dd)), 1e-300))[None, :]   # the inputs' relative levels
     n_p = sfft.next_fast_len(n_x + nper_p, real=True)
-    predicted = _apply(_two_sided(h_p * _in_band(f_p, band)[:, None, None], n_p), x, n_p)   # the pilot's H1
+    predicted = _apply(_two_sided(h_p * _in_band(f_p, st.band)[:, None, None], n_p), x, n_p)   # the pilot's H1
     x *= want / max(float(np.sqrt(np.mean(predicted ** 2))), 1e-300)
-    x = project(x)
-    y_x = rec.play(x) - rest
-    say(f"pilot response {pilot_ratio:.2f} x its level; drive-shaped excitation {n_x * h_s:.3g} s, response rms "
-        f"{np.sqrt(np.mean(y_x ** 2)) / want:.2f} x the target's")
+    x = st.project(x)
+    return x, st.rec.play(x) - rest
 
-    # 4. H1 of the excitation, segments lengthened towards four memories
+
+def _final_h1(st: _Stages, rest, x, y_x, min_averages: int, info: dict, pilot_coherence: float, epsilon: float,
+              floor_db: float) -> LinearModel:
+    """The model: H1 of the excitation, its segments lengthened towards four memories; ``info`` completed."""
+    rig, band, h_s = st.rig, st.band, st.rig.step_size
+    fs, n_x = 1.0 / h_s, x.shape[0]
     nper = welch_segment(n_x, min_averages=min_averages)
     f, h, ordinary, coh = _h1(x, y_x, fs, nper)
     memory = _memory(np.fft.irfft(h * _smooth_band(f, band)[:, None, None], n=nper, axis=0))
@@ -375,23 +421,17 @@ def identify_plain_rpc(rig, target, *, budget_s: float | None = None, limits=Non
     inside = inside_all & (f > 0)
     n_q = sfft.next_fast_len(n_x + nper, real=True)
     fitted = _apply(_two_sided(h * inside_all[:, None, None], n_q), x, n_q)   # H1 (two-sided) on its own record
-    info = {"band_hz": list(band), "bursts": bursts, "pilot_rms": pilot_rms.tolist(), "pilot_s": pilot.shape[0] * h_s,
-            "pilot_nperseg": nper_p, "pilot_response_ratio": pilot_ratio,
-            "excitation_s": n_x * h_s, "excitation_rms": np.sqrt(np.mean(x ** 2, axis=0)).tolist(),
-            "excitation_response_ratio": float(np.sqrt(np.mean(y_x ** 2)) / want),
-            "nperseg": nper, "memory_samples": memory,
-            "multiple_coherence_mean": float(np.mean(coh[inside])) if inside.any() else float("nan"),
-            "pilot_multiple_coherence_mean": float(np.mean(coh_p[_in_band(f_p, band) & (f_p > 0)])),
-            "epsilon": epsilon, "floor_db": floor_db}
+    info.update({"nperseg": nper, "memory_samples": memory,
+                 "multiple_coherence_mean": float(np.mean(coh[inside])) if inside.any() else float("nan"),
+                 "pilot_multiple_coherence_mean": pilot_coherence, "epsilon": epsilon, "floor_db": floor_db})
     model = LinearModel(taps=taps, step_size=h_s, inputs=rig.inputs, outputs=rig.outputs, method="h1",
                         operating_point=rest, frequencies_hz=f, frf=h,
                         coherence=ordinary, quality={"identification": _nee_db(y_x - fitted, y_x)},
                         info={"band_hz": list(band), "plain_rpc": info})
     model.data = (x, y_x + rest)
-    say(f"H1 with {nper} samples per segment ({(2 * n_x // nper) - 1} averages), model NEE on its record "
-        f"{model.quality['identification']:.1f} dB, {rec.rig_time_s:.1f} s of rig time in {rec.plays} plays")
-    return PlainRPCIdentification(model=model, rig_time_s=rec.rig_time_s, plays=rec.plays, peak_ratio=rec.peak_ratio,
-                                  info=info)
+    st.say(f"H1 with {nper} samples per segment ({(2 * n_x // nper) - 1} averages), model NEE on its record "
+           f"{model.quality['identification']:.1f} dB, {st.rec.rig_time_s:.1f} s of rig time in {st.rec.plays} plays")
+    return model
 
 
 # --------------------------------------------------------------------------- the update law
