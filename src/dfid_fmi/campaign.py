@@ -1,5 +1,8 @@
 """Scripted DFID campaigns: many (plant, target, method) cases from one TOML file.
 
+It stays one module because the campaign file's schema (below), its validation, the case grid and the
+resumable runner are one contract that changes together.
+
 Runs in a local pool of fresh worker processes (so a crashing or leaking FMU only fails its own
 case) or on a Dask distributed cluster through its ``concurrent.futures`` executor. Every case
 is a :class:`~dfid_fmi.spec.RunSpec` run by :func:`~dfid_fmi.spec.execute`, exactly as ``dfid

@@ -1,4 +1,8 @@
-"""The ``dfid`` command."""
+"""The ``dfid`` command.
+
+It stays one module because it is one argparse tree: every subcommand's parser sits next to the handler that
+reads its options, and the shared options are declared once for all of them.
+"""
 
 from __future__ import annotations
 

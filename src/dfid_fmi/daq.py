@@ -1,5 +1,8 @@
 """Reading the files data loggers write: ASAM MDF, NI TDMS, MATLAB .mat, UFF 58, RPC III, CSV.
 
+It stays one module because every format's reader is a short adapter onto the same machinery (channel
+entries, their qualification and collection, the uniform-sampling check) behind one public reader.
+
 A field recording reaches the workbench in the data logger's own format, usually with several
 channel groups, units and, per group or per channel, its own sample rate. This module reads each
 format through the library that its community keeps (``asammdf``, ``npTDMS``, ``scipy.io`` /

@@ -1,5 +1,8 @@
 """From a data-logger recording to a target: the editing a test engineer does before iterating.
 
+It stays one module because its steps are one chain over one set of checked options and one error style
+(:func:`_fail`, naming the option), which the fatigue edit and the cut list share with the chain.
+
 :func:`prepare_target` takes a recording (any file :func:`dfid_fmi.daq.read_recording` reads, a
 DataFrame, or a list of :class:`~dfid_fmi.daq.Channel`) and applies, in this order:
 

@@ -1,5 +1,8 @@
 """Lur'e models: linear dynamics with a static nonlinearity of the output fed back (black box).
 
+It stays one module because the single- and multi-channel models, their compiled free runs and their
+alternating fits share one feature basis and one fitting scheme, and change together.
+
 Many test articles are a linear structure plus a few nonlinear forces that depend on the
 article's own motion: end stops and bump stops on the deflection, a damper on the deflection
 rate, friction on the velocity, a cubic spring. Whatever the forces are, they are functions of the
