@@ -42,6 +42,7 @@ nav:
       - rig: api/rig.md
       - identify: api/identify.md
       - iterate: api/iterate.md
+      - adaptive-frf parts: api/adaptive-frf.md
       - spec: api/spec.md
       - campaign: api/campaign.md
       - external: api/external.md

@@ -39,8 +39,10 @@ def hann_partition(k: int, n_win: int) -> list:
 class AndersonAccelerator:
     """Type-II Anderson extrapolation of a test from the last ``depth`` tests, γ per window of ``window_s``.
 
-    Attributes (after :meth:`setup`)
-    --------------------------------
+    The attributes below exist once :meth:`setup` has sized it to a record.
+
+    Attributes
+    ----------
     past_u, past_e : ndarray (depth, K, ·) or None
         The ring buffers of past drives and errors (allocated at the first test kept).
     slots : list of int

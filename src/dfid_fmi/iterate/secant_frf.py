@@ -37,6 +37,8 @@ def inner_taper(f, band_hz, fraction: float) -> np.ndarray:
 class SecantFRF:
     """Ĥ (F, P, M) on an FFT grid of ``n_fft`` points, learned from the (ΔU, ΔY) pairs of successive tests.
 
+    The attributes below exist once :meth:`setup` has bound it to a model and a target.
+
     Parameters
     ----------
     update : {"lsq", "broyden", "none"}
@@ -48,8 +50,8 @@ class SecantFRF:
     pair_weight : {"equal", "power"}
         How the ``"lsq"`` update weights the pairs: each scaled to unit in-band drive-change power, or as measured.
 
-    Attributes (after :meth:`setup`)
-    --------------------------------
+    Attributes
+    ----------
     h, h0 : ndarray (F, P, M)
         The current and the identified FRF.
     weight : ndarray (F,)
