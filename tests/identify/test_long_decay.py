@@ -11,7 +11,8 @@ import types
 import numpy as np
 import pytest
 
-from dfid_fmi.identify.auto import _pulse_decay, model_for_target
+from dfid_fmi.identify.auto import model_for_target
+from dfid_fmi.identify.auto_base import _pulse_decay
 from dfid_fmi.iterate import DEFAULT_LAW, make_law, run_dfid
 from dfid_fmi.rig import PythonRig
 from dfid_fmi.rig.python_plants import linear_plant
