@@ -108,3 +108,23 @@ def test_shift_sign_and_edge_fill():
     assert parse_shift({"a": -1}, ["y", "a"]).tolist() == [0, -1]
     with pytest.raises(DfidConfigError, match="target_shift: must be an integer"):
         parse_shift(True, ["a"])
+
+
+def test_iterate_init_shifts_the_target_it_iterates_on(plant, capsys):
+    """`dfid iterate init --target-shift -1`: the folder's target is the shifted one, the summary says the shift,
+    and a bad shift is refused in one line before any folder is made."""
+    d = plant["dir"]
+    out = d / "iter_shift"
+    assert main(["iterate", "init", "--target", str(d / "fmpy_a.csv"), "--model", str(d / "model.npz"),
+                 "--out", str(out), "--target-shift", "-1"]) == 0
+    _, given, _ = read_timeseries(d / "fmpy_a.csv")
+    _, kept, _ = read_timeseries(out / "target.csv")
+    assert np.array_equal(kept[:-1, 0], given[1:, 0]) and kept[-1, 0] == given[-1, 0]
+    assert json.loads((out / "run.json").read_text())["spec"]["target_shift"] == -1
+    capsys.readouterr()
+    bad = d / "iter_bad"
+    rc = main(["iterate", "init", "--target", str(d / "fmpy_a.csv"), "--model", str(d / "model.npz"),
+               "--out", str(bad), "--target-shift", "b=-1"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and err.startswith("dfid: error: --target-shift b")
+    assert "not one of the outputs" in err and not bad.exists()

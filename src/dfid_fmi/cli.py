@@ -387,9 +387,16 @@ def _cmd_iterate(args) -> int:
         _check_threshold(args.threshold_db)
         law_options = {} if args.step is None else {"step": args.step}
         stop = StopRule(threshold_db=args.threshold_db, threshold_on=args.threshold_on, max_iter=args.max_iter)
-        status = iterate_init(args.target, args.model, args.out, law=args.method, law_options=law_options, stop=stop,
-                              drive0=args.drive0, drive_format=args.drive_format,
-                              abort_response=_parse_abort(args.abort_response), overwrite=args.overwrite)
+        shift = _parse_target_shift(args.target_shift)
+        try:
+            status = iterate_init(args.target, args.model, args.out, law=args.method, law_options=law_options,
+                                  stop=stop, drive0=args.drive0, drive_format=args.drive_format,
+                                  abort_response=_parse_abort(args.abort_response), target_shift=shift,
+                                  overwrite=args.overwrite)
+        except DfidConfigError as exc:
+            if exc.field != "target_shift":
+                raise
+            raise DfidConfigError("--target-shift" + str(exc)[len("target_shift"):], field="--target-shift") from None
     elif args.iterate_command == "next":
         status = iterate_next(args.folder, args.response, force=args.force)
     elif args.iterate_command == "run":
@@ -739,6 +746,9 @@ def _add_iterate_parser(sub):
     i.add_argument("--drive0", metavar="FILE", help="first drive (CSV or .drv; default zeros)")
     i.add_argument("--drive-format", default="csv", choices=list(DRIVE_FORMATS), help="format of the drive files")
     i.add_argument("--abort-response", action="append", metavar="OUTPUT=MAX|OUTPUT=LOW:HIGH")
+    i.add_argument("--target-shift", action="append", metavar="N|OUTPUT=N",
+                   help="shift the target by N samples before the iteration (target[k - N]), for every channel "
+                        "or one output, repeatable; as dfid run --target-shift")
     i.add_argument("--overwrite", action="store_true", help="empty DIR of a previous run's files first")
     i.set_defaults(func=_cmd_iterate)
     n = isub.add_parser("next", help="record the measured response to the last drive, write the next drive")

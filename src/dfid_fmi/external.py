@@ -40,8 +40,8 @@ def _drive_name(n: int, fmt: str) -> str:
 
 
 def iterate_init(target, model, out_dir, *, law: str = DEFAULT_LAW, law_options=None, stop: StopRule | None = None,
-                 drive0=None, drive_format: str = "csv", abort_response=None, overwrite: bool = False,
-                 progress: bool = True) -> dict:
+                 drive0=None, drive_format: str = "csv", abort_response=None, target_shift=0,
+                 overwrite: bool = False, progress: bool = True) -> dict:
     """Start an external-rig iteration in ``out_dir``: check everything, write the first drive.
 
     Parameters
@@ -64,6 +64,10 @@ def iterate_init(target, model, out_dir, *, law: str = DEFAULT_LAW, law_options=
     abort_response : dict, optional
         ``{output: limit}``: a drive the model predicts to leave it is not written; a response
         leaving it ends the iteration.
+    target_shift : int or dict, optional
+        Samples to shift the target by before the iteration (``target[k - N]``, as ``dfid run
+        --target-shift``): an integer for every channel or ``{output: N}``. The folder's ``target.csv``
+        is the shifted target, the one the tests are compared with.
 
     Returns
     -------
@@ -92,6 +96,11 @@ def iterate_init(target, model, out_dir, *, law: str = DEFAULT_LAW, law_options=
         raise DfidConfigError(f"the target {target} has a time step of {t[1] - t[0]:g} s but the model's is "
                               f"{m.step_size:g} s", field="target")
     check_target(d, names, m.step_size, where=str(target))
+    from .alignment import parse_shift, shift_target
+
+    shifts = parse_shift(target_shift, names, d.shape[0])
+    if np.any(shifts):
+        d = shift_target(d, shifts)
     from .memory import check_run_memory
 
     check_run_memory(d.shape[0], len(m.inputs), len(m.outputs), where=str(target), progress=progress)
@@ -107,7 +116,7 @@ def iterate_init(target, model, out_dir, *, law: str = DEFAULT_LAW, law_options=
     description = {"kind": "external rig", "target": str(Path(target).resolve()), "model": str(Path(model).resolve()),
                    "law": {"name": law_spec.name, "options": law_spec.options}, "stop": stop.__dict__,
                    "drive_format": drive_format, "abort_response": {k: list(v) for k, v in limits.bounds.items()},
-                   "start_time": float(t[0])}
+                   "start_time": float(t[0]), "target_shift": target_shift}
     folder = RunFolder(out_dir)
     with folder.session():                      # the folder's lock; a refused init leaves no half-made folder
         folder.claim(digest(description, d, m.taps, u0 if u0 is not None else 0), description, overwrite=overwrite)
@@ -215,7 +224,7 @@ def _advance(folder: RunFolder, rig, *, progress: bool = True, new_record: bool 
                               test=failure.test, drive=failure.drive, status=failure.status) from None
     status, error = loop_status(result)
     summary = run_summary(result, law=spec["law"]["name"], model=model, stop=stop, status=status, error=error,
-                          wall_s=time.perf_counter() - t0)
+                          wall_s=time.perf_counter() - t0, target_shift=spec.get("target_shift", 0))
     result.save(folder.path)
     write_summary(folder, summary)
     status = summary["status"]
