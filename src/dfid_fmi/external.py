@@ -74,10 +74,8 @@ def iterate_init(target, model, out_dir, *, law: str = DEFAULT_LAW, law_options=
     dict
         What :func:`iterate_status` returns.
     """
-    from .identify import LinearModel
-    from .io import DRIVE_FORMATS, read_timeseries, warn_time_origin
+    from .io import DRIVE_FORMATS, read_timeseries
     from .iterate.limits import ResponseLimits
-    from .runner import check_target
     from .spec import LawSpec
 
     if drive_format not in DRIVE_FORMATS:
@@ -86,21 +84,7 @@ def iterate_init(target, model, out_dir, *, law: str = DEFAULT_LAW, law_options=
     for path, what in ((target, "target"), (model, "model")):
         if not Path(path).is_file():
             raise DfidConfigError(f"{what} file not found: {path}", field=what)
-    t, d, names = read_timeseries(target)
-    warn_time_origin(target, t)
-    m = LinearModel.load(model)
-    if tuple(m.outputs) != tuple(names):
-        raise DfidConfigError(f"the model {model} maps to outputs {list(m.outputs)} but the target {target} has "
-                              f"channels {list(names)}", field="target")
-    if abs(float(t[1] - t[0]) - m.step_size) > 1e-6 * m.step_size:
-        raise DfidConfigError(f"the target {target} has a time step of {t[1] - t[0]:g} s but the model's is "
-                              f"{m.step_size:g} s", field="target")
-    check_target(d, names, m.step_size, where=str(target))
-    from .alignment import parse_shift, shift_target
-
-    shifts = parse_shift(target_shift, names, d.shape[0])
-    if np.any(shifts):
-        d = shift_target(d, shifts)
+    t, d, names, m = _target_and_model(target, model, target_shift)
     from .memory import check_run_memory
 
     check_run_memory(d.shape[0], len(m.inputs), len(m.outputs), where=str(target), progress=progress)
@@ -127,6 +111,29 @@ def iterate_init(target, model, out_dir, *, law: str = DEFAULT_LAW, law_options=
         if u0 is not None:
             atomic_save_npy(folder.path / "drive0.npy", u0)
         return _advance(folder, None, progress=progress)
+
+
+def _target_and_model(target, model, target_shift):
+    """(time, target, channels, model) of an iteration, checked against each other; the target shifted."""
+    from .alignment import parse_shift, shift_target
+    from .identify import LinearModel
+    from .io import read_timeseries, warn_time_origin
+    from .runner import check_target
+
+    t, d, names = read_timeseries(target)
+    warn_time_origin(target, t)
+    m = LinearModel.load(model)
+    if tuple(m.outputs) != tuple(names):
+        raise DfidConfigError(f"the model {model} maps to outputs {list(m.outputs)} but the target {target} has "
+                              f"channels {list(names)}", field="target")
+    if abs(float(t[1] - t[0]) - m.step_size) > 1e-6 * m.step_size:
+        raise DfidConfigError(f"the target {target} has a time step of {t[1] - t[0]:g} s but the model's is "
+                              f"{m.step_size:g} s", field="target")
+    check_target(d, names, m.step_size, where=str(target))
+    shifts = parse_shift(target_shift, names, d.shape[0])
+    if np.any(shifts):
+        d = shift_target(d, shifts)
+    return t, d, names, m
 
 
 def _load(folder: RunFolder):
