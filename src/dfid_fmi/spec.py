@@ -310,8 +310,8 @@ class IdentificationSpec:
     excitation : {"auto", "white", "test-level"}
         A target-derived identification's excitation: white noise in the target's band at the level that
         gives the target's response RMS, noise with the spectrum and level of the drive the target needs,
-        estimated through a low-level white pilot, or (``"auto"``, default) white unless its level would
-        overdrive the rig (:func:`~dfid_fmi.identify.auto.model_for_target`).
+        estimated through a low-level white pilot, or (``"auto"``, default) white only where its level stays
+        well below the drive the target needs (:func:`~dfid_fmi.identify.auto.model_for_target`).
     n_taps : int, optional
         FIR length (default: from the pulse response when derived, else :data:`GIVEN_LEVEL_N_TAPS`).
     epochs, mu_n, nperseg, seed

@@ -258,13 +258,15 @@ def test_the_test_level_excitation_is_rescaled_when_the_pilot_misjudges_the_gain
     assert rig.samples * rig.step_size <= auto["budget_s"] + 1e-9
 
 
-@pytest.mark.parametrize("name, kind, expected", [("road-2post", "mild", "test-level"), ("valve", "paper-like", "band-limited white")])
-def test_auto_identifies_at_the_test_level_where_white_noise_would_overdrive_the_rig(capsys, name, kind, expected):
+@pytest.mark.parametrize("name, kind, expected", [("road-2post", "mild", "test-level"), ("valve", "paper-like", "test-level"),
+                                                   ("bouc-wen", "paper-like", "band-limited white")])
+def test_auto_identifies_at_the_test_level_where_white_noise_would_reach_the_tests_drive(capsys, name, kind, expected):
     """White noise matched to the response's RMS drives the two-post road simulator several times the drive its
-    acceleration target needs (most of it where the target needs little), so the default identification takes the
-    test-level excitation there; the valve's white level is about the drive it needs, and stays white. The probe
-    is played once either way."""
-    from dfid_fmi.identify.auto import OVERDRIVE_GATE
+    acceleration target needs (most of it where the target needs little), and the valve about the drive it needs
+    but with another spectrum, so the default identification takes the test-level excitation there; the Bouc-Wen
+    mount's white level is a fraction of the drive it needs, and stays white. The probe is played once either
+    way."""
+    from dfid_fmi.identify.auto import LEVEL_GATE
     from dfid_fmi.zoo import zoo_rig, zoo_targets
 
     class Recording(_Counting):
@@ -275,9 +277,10 @@ def test_auto_identifies_at_the_test_level_where_white_noise_would_overdrive_the
     rig = Recording(zoo_rig(name))
     model = model_for_target(rig, zoo_targets(name, duration_s=10.0)[kind], progress=True)
     assert model.info["auto"]["excitation"] == expected
-    said = "identifying at the test's level and spectrum instead" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    said = "identifying at the test's level and spectrum instead" in err
     assert said == (expected == "test-level")
+    assert not said or f"(at least {LEVEL_GATE:g} x)" in err
     probe_len = rig.lengths[0]
     assert rig.lengths.count(probe_len) == 1 + 2 * len(rig.inputs)       # rest, then + and - per input: once
     assert rig.samples * rig.step_size <= model.info["auto"]["budget_s"] + 1e-9
-    assert OVERDRIVE_GATE == 2.0

@@ -161,7 +161,7 @@ def test_without_a_model_stage_it_is_adaptive_frf_and_says_why(linear_rig, model
 
 def test_a_sticking_friction_carriage_takes_one_test():
     """The zoo's friction carriage: the identification at the target's level (its probe's pulses stick, so white
-    noise at the response's level would drive it several times the drive the target needs: the overdrive gate
+    noise at the response's level would drive it several times the drive the target needs: the level gate
     takes the test-level excitation) and the implicit rate (a steep friction that sticks in free run) give a model
     that predicts the target's drive."""
     rig, target, model = _cell("friction", "broadband")

@@ -17,10 +17,10 @@ from .auto_base import (BUDGET_PER_INPUT_S, LEVEL_RANGE, PROBE_SHARE, _capped, _
                         _memory_info, _probe_pulse, _rational_instead, _Replay, _say_quality, _welch_segment,
                         check_excitation_level, identification_budget_s, input_scale, target_band_hz)
 from .identify import _noise_maker, _rms_per_input, identify
-from .test_level import LEVEL_MATCH, OVERDRIVE_GATE, PILOT_LEVEL, SECOND_PILOT, _choose_excitation, _test_level_model
+from .test_level import LEVEL_GATE, LEVEL_MATCH, PILOT_LEVEL, SECOND_PILOT, _choose_excitation, _test_level_model
 
 __all__ = ["target_band_hz", "model_for_target", "check_excitation_level", "input_scale", "LEVEL_RANGE", "EXCITATIONS",
-           "identification_budget_s", "BUDGET_PER_INPUT_S", "LEVEL_TOLERANCE", "LEVEL_MATCH", "OVERDRIVE_GATE",
+           "identification_budget_s", "BUDGET_PER_INPUT_S", "LEVEL_TOLERANCE", "LEVEL_MATCH", "LEVEL_GATE",
            "PILOT_LEVEL", "SECOND_PILOT", "COHERENCE_GATE", "PROBE_SHARE"]
 
 
@@ -40,12 +40,13 @@ def model_for_target(rig, target, *, method: str = "ls", duration_s: float | Non
     and the excitation is noise with that spectrum (independent channels), never beyond ``limits`` (and the
     input ranges the rig declares). ``excitation="white"``: band-limited white noise at the level
     that makes the response's RMS the target's, as described below; it refuses, unplayed, an excitation beyond
-    the limits and retries it at half the level. ``excitation="auto"`` (the default): white, unless the white
-    level would drive an input more than :data:`OVERDRIVE_GATE` times the drive the target needs (both estimated
-    through the probe's linearization, before anything but the probe is played): white noise matched to the
-    response's RMS then spends most of its drive where the target needs little (a road simulator whose
-    accelerations need small low-frequency strokes), saturating valves the test would not; the test-level
-    excitation is used instead, said.
+    the limits and retries it at half the level. ``excitation="auto"`` (the default): white only where the white
+    level drives every input well below the drive the target needs (under :data:`LEVEL_GATE` times it, both
+    estimated through the probe's linearization, before anything but the probe is played), a gentle broadband
+    look below the test's regime. At or above the test's drive level, white noise matched to the response's RMS
+    spends its drive where the target needs little (a road simulator whose accelerations need small
+    low-frequency strokes), meeting saturations and stops at other frequencies and amplitudes than the test will;
+    the test-level excitation is used instead, said.
 
     * band: :func:`target_band_hz` of the target;
     * FIR length: from a numeric pulse response, where it has decayed to 1e-4 of its peak (up to
@@ -153,7 +154,7 @@ class _WhitePlan:
 
 
 def _white_plan(rig, target, pulse, spent, *, limits, n_taps, duration_s, seed, progress, budget_s) -> _WhitePlan:
-    """The band, the probe (unless the overdrive check played it), the FIR length, the excitation's length and
+    """The band, the probe (unless the level check played it), the FIR length, the excitation's length and
     its white level, checked."""
     band = target_band_hz(target, rig.step_size)
     pulse = pulse or _probe_pulse(rig, target.shape[0], limits, budget_s)
@@ -163,7 +164,7 @@ def _white_plan(rig, target, pulse, spent, *, limits, n_taps, duration_s, seed, 
     p.q_memory = q                   # the FIR the measured memory asks for (q: what the record supports of it)
     p.given = duration_s is not None
     probe_s = (1 + 2 * p.m_n) * pulse.n_taps * h                    # numeric_linearization: rest + ± per input
-    p.probe_s = max(probe_s, spent)                                 # the overdrive check's pilot, if any
+    p.probe_s = max(probe_s, spent)                                 # the level check's pilot, if any
     if not p.given:
         p.duration_s = p.plan(p.probe_s)
     cap = p.cap(p.duration_s)

@@ -1,5 +1,5 @@
 """The identification at the test's level and spectrum (``excitation="test-level"`` of
-:func:`~.auto.model_for_target`), and the overdrive check of ``excitation="auto"`` that chooses it.
+:func:`~.auto.model_for_target`), and the level check of ``excitation="auto"`` that chooses it.
 
 A white pilot's H1 turns the target's spectrum into the spectrum and level of the drive the target needs;
 the excitation is noise with that spectrum, within the drive limits.
@@ -18,12 +18,14 @@ from .auto_base import (_cap, _capped, _excitation_rms, _long, _memory, _memory_
                         target_band_hz)
 from .identify import _noise_maker, _rms_per_input, identify
 
-__all__ = ["OVERDRIVE_GATE", "PILOT_LEVEL", "LEVEL_MATCH", "SECOND_PILOT"]
+__all__ = ["LEVEL_GATE", "PILOT_LEVEL", "LEVEL_MATCH", "SECOND_PILOT"]
 
 
-#: ``excitation="auto"``: white unless the white level would drive an input more than this many times the drive
-#: the target needs (both through the probe's linearization): then the test-level excitation
-OVERDRIVE_GATE = 2.0
+#: ``excitation="auto"``: white only where the white level drives every input less than this many times the drive
+#: the target needs (both through the probe's linearization), a gentle broadband look below the test's regime;
+#: at or near the test's drive level white noise meets the plant's saturations and stops at other frequencies and
+#: amplitudes than the test will, so the test-level excitation is used instead
+LEVEL_GATE = 0.8
 #: the test-level identification's white pilot plays at this fraction of the level that would make the linearized
 #: rig's response RMS the target's (a low-level look at the plant: below its saturations)
 PILOT_LEVEL = 0.3
@@ -206,8 +208,8 @@ def _fit_at_test_level(p: _LevelPlan, method, max_retries: int, at_rest, shapes,
 
 
 def _choose_excitation(rig, target, limits, seed: int, progress: bool, budget_s: float):
-    """``(excitation, probe, pilot, rig seconds spent)``: ``"test-level"`` when the white level would overdrive an
-    input (see :data:`OVERDRIVE_GATE`), else ``"white"``.
+    """``(excitation, probe, pilot, rig seconds spent)``: ``"test-level"`` when the white level would drive an input
+    at :data:`LEVEL_GATE` times the drive the target needs or more, else ``"white"``.
 
     The white level is the one that gives the target's response RMS through the probe's linearization; the drive
     the target needs, ``diag(H⁺ S_tt H⁺ᴴ)``, comes from the H1 of a low-level white pilot (:data:`PILOT_LEVEL` of
@@ -227,11 +229,11 @@ def _choose_excitation(rig, target, limits, seed: int, progress: bool, budget_s:
     _, need = _mimo_drive_shape(u, y - np.reshape(at_rest, (1, -1)), dev_t - dev_t.mean(axis=0), h, band)
     ratio = np.atleast_1d(rms) / need
     spent = probe_s + u.shape[0] * h
-    if np.max(ratio) > OVERDRIVE_GATE:
+    if np.max(ratio) >= LEVEL_GATE:
         if progress:
             text = ", ".join(f"{r:.2g} x on {n}" for r, n in zip(ratio, rig.inputs))
             print(f"identify: white noise at the target's response level would drive the rig {text} the drive "
-                  f"the target needs (more than {OVERDRIVE_GATE:g} x): identifying at the test's level and "
+                  f"the target needs (at least {LEVEL_GATE:g} x): identifying at the test's level and "
                   "spectrum instead", file=sys.stderr, flush=True)
         return "test-level", pulse, (u, y), spent
     return "white", pulse, (u, y), spent

@@ -148,8 +148,9 @@ class AdaptiveInverseFRF(UpdateLaw):
         is partly not linear in the drive: tyres that leave the pad, saturating valves), so the iteration
         does not chase what the model cannot predict. True: λ(f) = min(ε σ², |Ĥ(f)|² δ(f)²), never more
         than ε says. ``"auto"`` (default): ``"mmse"`` on a model identified at the test's level because
-        white noise would have overdriven the rig (``model.info["auto"]["excitation"] == "test-level"``:
-        saturations are in play at the test's level, so the linear model's error is large), else True. False: λ = ε σ² at every frequency. The blocked form keeps λ = ε σ². After a rollback, the pair back to the best drive (the
+        white noise would have driven the rig at the test's level or beyond
+        (``model.info["auto"]["excitation"] == "test-level"``: saturations may be in play at the test's level,
+        so the linear model's error may be large), else True. False: λ = ε σ² at every frequency. The blocked form keeps λ = ε σ². After a rollback, the pair back to the best drive (the
         rolled-back pair reversed, which Ĥ has just learned) is not taken as a measurement of δ.
     pair_weight : {"equal", "power"}
         How the ``"lsq"`` update weights the (ΔU, ΔY) pairs (default ``"equal"``): each pair scaled to unit
@@ -236,7 +237,7 @@ class AdaptiveInverseFRF(UpdateLaw):
 
     def _setup(self, model, target):
         self.relax_epsilon = self.relax_option
-        if self.relax_option == "auto":      # mmse where the identification found white noise would overdrive the rig
+        if self.relax_option == "auto":      # mmse where the identification chose the test-level excitation
             auto = (getattr(model, "info", None) or {}).get("auto") or {}
             self.relax_epsilon = "mmse" if auto.get("excitation") == "test-level" else True
         k = target.shape[0]
