@@ -19,12 +19,14 @@ import importlib.util
 import os
 import platform
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from provenance import commit  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results"
@@ -46,17 +48,6 @@ def _best(fn, repeats):
         y = fn()
         best = min(best, time.perf_counter() - t0)
     return best, y
-
-
-def _commit():
-    try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
-                             check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
-                               capture_output=True, text=True).stdout.strip()
-        return rev + ("+dirty" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def main(argv=None):
@@ -110,7 +101,7 @@ def main(argv=None):
         "",
         f"- machine: {platform.node()}, {platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}, "
         f"{platform.platform()}",
-        f"- date: {started}; commit: {_commit()}",
+        f"- date: {started}; commit: {commit()}",
         f"- load average at start: {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}; at the end: "
         f"{load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f} (a shared machine: the times are indicative)",
         "",

@@ -35,13 +35,17 @@ import datetime
 import inspect
 import os
 import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from provenance import commit, load_average, single_threaded_numerics  # noqa: E402
+
+single_threaded_numerics()          # before numpy: the cells play in --jobs processes, one per core
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
 
 THRESHOLD_DB = -40.0
 CHECKPOINTS = (5, 10)
@@ -219,17 +223,10 @@ LEGEND = (
     "tests 5 and 10 (both floored at −40 dB).")
 
 
-def _machine_line(wall_s: float, jobs: int) -> str:
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                cwd=Path(__file__).resolve().parent, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, cwd=Path(__file__).resolve().parent).stdout.strip()
-        commit += " (uncommitted changes)" if dirty else ""
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
+def _machine_line(wall_s: float, jobs: int, load_start: str) -> str:
     return (f"Measured on {platform.platform()} ({os.cpu_count()} CPUs), {datetime.date.today().isoformat()}, "
-            f"commit {commit}; bench wall time {wall_s:.0f} s ({jobs} job{'s' if jobs > 1 else ''}).")
+            f"commit {commit()}; bench wall time {wall_s:.0f} s ({jobs} job{'s' if jobs > 1 else ''}); load average "
+            f"{load_start} at the start, {load_average()} at the end.")
 
 
 def _frame(rows) -> pd.DataFrame:
@@ -362,6 +359,7 @@ def main(argv=None) -> int:
     settings = dict(columns=columns, betas=betas, lambdas=lambdas, max_iter=args.max_iter, duration=args.duration, options=options,
                     buffered=args.jobs > 1)
     cells, rows, ident_rows = [], [], []
+    load_start = load_average()
     t_all = time.perf_counter()
     if args.jobs > 1:
         from concurrent.futures import ProcessPoolExecutor
@@ -395,7 +393,7 @@ def main(argv=None) -> int:
                            default=DEFAULT_LAW, margin=MARGIN_DB)
     print(table)
     print(verdict)
-    md = (f"{_machine_line(wall_all, args.jobs)}\n\n{legend}\n\n{table}\n{verdict}\n"
+    md = (f"{_machine_line(wall_all, args.jobs, load_start)}\n\n{legend}\n\n{table}\n{verdict}\n"
           f"Identification per cell (model NEE: the default's on a fresh excitation, plain RPC's H1 on its own "
           f"record; n_taps: the FIR length, plain RPC's Welch segment):\n\n{ident_md}")
     targets_out = [Path(args.out)] + ([RESULTS] if args.write_results else [])

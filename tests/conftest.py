@@ -1,3 +1,9 @@
+import os
+
+if os.environ.get("PYTEST_XDIST_WORKER"):        # one process per core already: no BLAS/OpenMP threads on top
+    for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(_var, "1")
+
 import numpy as np
 import pytest
 

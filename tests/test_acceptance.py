@@ -56,6 +56,7 @@ def test_an_acceptance_rule_judges_every_channel_and_names_what_binds():
             AcceptRule(bad)
 
 
+@pytest.mark.slow
 def test_run_stops_on_acceptance_and_the_summary_says_which_criterion(tmp_path, capsys):
     from dfid_fmi.cli import main
     from dfid_fmi.io import write_timeseries_csv
@@ -78,6 +79,7 @@ def test_run_stops_on_acceptance_and_the_summary_says_which_criterion(tmp_path, 
     assert not acc["accepted"] and acc["binding"].startswith("rms_pct<=0.001 on y")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmu, channels", [("suspension", ["y"]), ("halfcar", ["y_front", "y_rear"])])
 def test_ramped_runs_with_an_acceptance_rule_converge(tmp_path, fmu, channels, capsys):
     from dfid_fmi.cli import main

@@ -165,6 +165,7 @@ def test_fmu_info_refuses_the_bomb_at_once_in_one_line(bomb, capsys):
     assert len(err) == 1 and err[0].startswith("dfid: error: ") and "zeros.bin" in err[0]
 
 
+@pytest.mark.slow
 def test_fmu_info_of_the_bomb_in_the_console_script(bomb):
     env = dict(os.environ, PYTHONPATH=str(Path(dfid_fmi.__file__).parents[1]))
     proc = subprocess.run([sys.executable, "-m", "dfid_fmi.cli", "fmu", "info", str(bomb)], capture_output=True,

@@ -35,6 +35,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow        # every test here plays runs, campaigns or subprocesses for seconds
+
 SRC = Path(__file__).resolve().parents[1] / "src"
 LOCK = "fixed on branch i30-lock"
 HALF = "half-made run folder left: fixed on branch i30-lock (flags and inputs checked before the folder is made)"

@@ -11,6 +11,8 @@ import pytest
 
 from dfid_fmi.campaign import CampaignError, load_campaign, run_campaign
 
+pytestmark = pytest.mark.slow        # every test here plays runs, campaigns or subprocesses for seconds
+
 SMALL = """
 [campaign]
 name = "small"

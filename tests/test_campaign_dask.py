@@ -35,6 +35,8 @@ import dask  # noqa: E402  (distributed depends on it)
 
 from dfid_fmi.campaign import run_campaign  # noqa: E402
 
+pytestmark = pytest.mark.slow        # every test here plays a campaign on a local Dask cluster
+
 #: the victim (case 0, submitted first) plays max_iter + 1 = 31 tests of a 60 s target (~0.1 s each),
 #: the threshold out of its reach; the other cases are short
 CAMPAIGN = """

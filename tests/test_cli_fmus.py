@@ -48,6 +48,7 @@ def test_model_exchange_suspension_runs_like_the_co_simulation_one(version, tmp_
     assert results["me"]["best_nee_dyn_db"] == pytest.approx(results["cs"]["best_nee_dyn_db"], abs=1.0)
 
 
+@pytest.mark.slow
 def test_fmi3_array_channels(tmp_path, capsys):
     fmu = bundled_fmu("statespace3", 3)
     t = _target(tmp_path / "t.csv", fmu, ["u[1]", "u[2]"], ["y[1]", "y[2]"], _smooth_drive(5000, 2, 20.0))
@@ -58,6 +59,7 @@ def test_fmi3_array_channels(tmp_path, capsys):
     assert s["inputs"] == ["u[1]", "u[2]"] and s["outputs"] == ["y[1]", "y[2]"] and s["status"] == "converged"
 
 
+@pytest.mark.slow
 def test_array_start_values_from_the_cli(tmp_path, capsys):
     fmu = bundled_fmu("statespace3", 3)
     t = _target(tmp_path / "t.csv", fmu, ["u[1]", "u[2]"], ["y[1]", "y[2]"], _smooth_drive(3000, 2, 20.0))

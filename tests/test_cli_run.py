@@ -130,6 +130,7 @@ def test_target_command(tmp_path, capsys):
     assert list(df.columns) == ["time", "y"] and len(df) == 5000
 
 
+@pytest.mark.slow
 def test_run_mimo_halfcar_with_multi_column_target(tmp_path, capsys):
     from dfid_fmi.targets import preset_target
 

@@ -46,6 +46,7 @@ def _same_as_run(ref, folder):
     np.testing.assert_array_equal(pd.read_csv(folder / "drive.csv").to_numpy(), pd.read_csv(ref / "drive.csv").to_numpy())
 
 
+@pytest.mark.slow
 def test_physical_rig_iteration_converges_like_dfid_run(setup, capsys):
     folder, target, model, ref, fmu = setup
     out = folder / "rig"
@@ -81,12 +82,14 @@ def commanded(setup):
     return out
 
 
+@pytest.mark.slow
 def test_rig_command_plays_every_test(setup, commanded):
     ref = setup[3]
     assert iterate_status(commanded)["status"].startswith("converged")
     _same_as_run(ref, commanded)
 
 
+@pytest.mark.slow
 def test_iterate_and_run_write_summaries_with_the_same_keys(setup, commanded):
     """One summary writer: `dfid iterate` and `dfid run` describe a run with the same keys and status words."""
     ref = setup[3]

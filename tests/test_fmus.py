@@ -535,6 +535,7 @@ def test_euler_unstable_at_default_step_stable_at_1ms(conformance_fmus):
     assert np.max(np.abs(fine["x"])) < 2.0 and abs(fine["x"][-1] - 1.0) < 0.05  # settles at K*F
 
 
+@pytest.mark.slow
 def test_rebuilding_gives_the_same_fmu_bytes(tmp_path):
     """Run and campaign fingerprints hash the FMU file: the same sources must give the same bytes."""
     import time

@@ -10,6 +10,8 @@ from dfid_fmi.cli import main
 from dfid_fmi.experiments.paper import PAPER_FIGURES, family
 from dfid_fmi.experiments.paper_report import mean_removed_offset_db
 
+pytestmark = pytest.mark.slow        # every test here plays runs, campaigns or subprocesses for seconds
+
 METHODS = ["pt-fxlms", "inverse-fir", "inverse-fir (LMS inverse)", "inverse-frf", "nonlinear-model"]
 LABELS = ["2", "2 + slices", "3", "3 + slices"]
 TARGETS = ["paper-like", "broadband"]

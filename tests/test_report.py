@@ -19,6 +19,8 @@ from dfid_fmi.io import write_timeseries_csv
 from dfid_fmi.report import _acceptance_parts, _Run, write_html_report
 from dfid_fmi.targets import filtered_noise_target
 
+pytestmark = pytest.mark.slow        # every test here plays runs, campaigns or subprocesses for seconds
+
 CAMPAIGN = """
 [campaign]
 name = "report-test"

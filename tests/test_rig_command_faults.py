@@ -167,6 +167,7 @@ def test_the_default_timeout_follows_the_drive_and_is_said(folder, capsys):
     assert "rig command timeout: 80 s per test (default: 10 x the 2 s drive + 60 s" in err
 
 
+@pytest.mark.slow
 def test_the_default_timeout_kills_a_hanging_command(tmp_path, monkeypatch):
     """The default (no timeout given) applies: lowered here so that the test stays short."""
     import dfid_fmi.rig.command as command_module

@@ -2,6 +2,7 @@
 
 import errno
 import json
+import shutil
 
 import numpy as np
 import pandas as pd
@@ -63,6 +64,7 @@ def test_little_motion_around_an_offset_is_not_a_convergence(tmp_path):
     assert summary["threshold_on"] == "nee_dyn" and summary["iterations_to_threshold"] is None
 
 
+@pytest.mark.slow
 def test_a_folder_holding_another_run_is_refused_unless_overwritten(target, tmp_path, capsys):
     out = tmp_path / "o"
     assert _run(["--target", str(target), "--out", str(out), "--max-iter", "2"]) == 0
@@ -79,6 +81,7 @@ def test_a_folder_holding_another_run_is_refused_unless_overwritten(target, tmp_
     assert main(["report", str(out)]) == 0
 
 
+@pytest.mark.slow
 def test_resume_in_python_is_bit_identical_with_seeded_noise(tmp_path):
     from dfid_fmi.runner import execute
     from dfid_fmi.spec import PlantSpec, RunSpec, StopRule, TargetSpec
@@ -87,7 +90,7 @@ def test_resume_in_python_is_bit_identical_with_seeded_noise(tmp_path):
                    duration_s=4.0), stop=StopRule(threshold_db=-300, max_iter=6), noise_db=40.0, noise_seed=3)
     ref = execute(spec, tmp_path / "ref", progress=False)
     part = tmp_path / "part"
-    execute(RunSpec(**{**spec.__dict__, "stop": StopRule(threshold_db=-300, max_iter=6)}), part, progress=False)
+    shutil.copytree(tmp_path / "ref", part, ignore=shutil.ignore_patterns(".dfid-lock"))   # the same run, played
     # cut the record back to 3 completed tests, as a kill after test 2 would leave it
     state = json.loads((part / "state.json").read_text())
     state.update(completed_tests=3, status="running", rig_plays=state["rig_plays"] - 4)   # 7 tests -> 3
@@ -100,6 +103,7 @@ def test_resume_in_python_is_bit_identical_with_seeded_noise(tmp_path):
     assert "resume" not in ref.summary
 
 
+@pytest.mark.slow
 def test_resume_keeps_the_default_laws_model_stage(tmp_path):
     """The default law's Lur'e model is fitted on the identification record: the run folder's model.npz keeps it,
     so a resumed run takes the same model-based steps as the run never interrupted."""
@@ -114,7 +118,7 @@ def test_resume_keeps_the_default_laws_model_stage(tmp_path):
     saved = LinearModel.load(tmp_path / "ref" / "model.npz")
     assert saved.data is not None and all(np.array_equal(a, b) for a, b in zip(saved.data, ref.model.data))
     part = tmp_path / "part"
-    execute(spec, part, progress=False)
+    shutil.copytree(tmp_path / "ref", part, ignore=shutil.ignore_patterns(".dfid-lock"))   # the same run, played
     state = json.loads((part / "state.json").read_text())
     assert state["completed_tests"] == 5
     state.update(completed_tests=2, status="running")                     # as a kill after test 1 would leave it
@@ -126,6 +130,7 @@ def test_resume_keeps_the_default_laws_model_stage(tmp_path):
     pd.testing.assert_frame_equal(again.result.log.drop(columns="wall_s"), ref.result.log.drop(columns="wall_s"))
 
 
+@pytest.mark.slow
 def test_an_abort_limit_ends_the_run_with_the_test_logged(target, tmp_path, capsys):
     out = tmp_path / "o"
     d = pd.read_csv(target)["y"]
@@ -157,6 +162,7 @@ def test_identify_range_checks_its_options(capsys):
         assert "--rms must be a positive number" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_drive0_starts_from_a_given_drive(target, tmp_path):
     first = tmp_path / "a"
     assert _run(["--target", str(target), "--out", str(first), "--max-iter", "2", "--threshold-db", "-300"]) == 0

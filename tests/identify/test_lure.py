@@ -24,10 +24,12 @@ def _identified(name, kind):
 
     rig = zoo_rig(name)
     model = identify_model(IdentificationSpec(), rig, zoo_targets(name, duration_s=10.0)[kind], progress=False)
-    info = model.info
+    info, record = model.info, identification_data(rig, model)
+    if "duration_s" not in info:            # test-level: white noise in the band at the excitation's RMS
+        info = {**info["auto"], "seed": 0}
     fresh = band_limited_noise(info["duration_s"], rig.step_size, tuple(info["band_hz"]), 1.0, seed=info["seed"] + 1,
                                n_channels=1, tail_s=1.0) * np.asarray(info["rms"])
-    return rig, model, identification_data(rig, model), (fresh, rig.play(fresh))
+    return rig, model, record, (fresh, rig.play(fresh))
 
 
 @pytest.fixture(scope="module")
@@ -36,6 +38,7 @@ def asym():
     return _identified("asym-damper", "paper-like")
 
 
+@pytest.mark.slow
 def test_predicts_fresh_data_of_a_rectifying_damper_far_better_than_the_linear_model(asym):
     rig, model, (u, y), (u2, y2) = asym
     lure = fit_lure([(u, y)], model.n_taps, rig.step_size, float(model.operating_point[0]), g0=model.taps[:, 0, 0])
@@ -46,6 +49,7 @@ def test_predicts_fresh_data_of_a_rectifying_damper_far_better_than_the_linear_m
     assert lure.simulate(u2).shape == (u2.shape[0], 1)
 
 
+@pytest.mark.slow
 def test_auto_keeps_the_structure_that_runs_its_records_best(asym):
     rig, model, (u, y), _ = asym
     lure = fit_lure([(u, y)], model.n_taps, rig.step_size, float(model.operating_point[0]), g0=model.taps[:, 0, 0])
@@ -106,6 +110,7 @@ def test_an_implicit_rate_solves_its_equation_and_sticks_where_the_explicit_one_
     assert exc.value.field == "rate"
 
 
+@pytest.mark.slow
 def test_an_implicit_rate_predicts_a_sticking_friction_carriage_where_the_explicit_one_does_not():
     """The zoo's friction carriage (Coulomb + Stribeck, smoothed over 1 mm/s), identified as `dfid run` does,
     judged on the target's own drive (out of sample, at the target's level)."""
@@ -153,6 +158,7 @@ def test_errors_name_the_setting():
 
 
 
+@pytest.mark.slow
 def test_several_channels_predict_a_coupled_plant_with_stiffening_corners_far_better_than_the_linear_model():
     """The zoo's beam on two actuators (cubic corner springs, coupled): the forces enter where the drives do."""
     from dfid_fmi.identify.narx import identification_data
@@ -174,6 +180,7 @@ def test_several_channels_predict_a_coupled_plant_with_stiffening_corners_far_be
     assert lure.info["fit_db"] < -35, lure.info
 
 
+@pytest.mark.slow
 def test_hysteresis_operators_predict_an_elastomer_mount_where_static_functions_do_not():
     """The zoo's Bouc-Wen mount, identified as `dfid run` does, judged on a fresh excitation."""
     rig, model, (u, y), (fresh, y2) = _identified("bouc-wen", "broadband")

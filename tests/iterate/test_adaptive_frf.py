@@ -44,6 +44,7 @@ def test_bad_update_option():
         AdaptiveInverseFRF(update="magic")
 
 
+@pytest.mark.slow
 def test_the_windowed_anderson_acceleration_saves_tests_on_a_nonlinear_plant():
     """Quarter car on a pad (bump stop, asymmetric damper), identified as `dfid run` does: with the
     acceleration (default depth 5) fewer tests to -40 dB than the secant update alone (measured 6 vs 11)."""
@@ -200,6 +201,7 @@ def test_the_regularization_relaxes_where_the_tests_confirm_the_model(linear_rig
     assert np.median(confirmed) < 1e-2                  # the exact model predicted the change to 10 % (measured 4 %)
 
 
+@pytest.mark.slow
 def test_mmse_regularization_damps_where_a_test_showed_the_model_wrong():
     """``relax_epsilon="mmse"``: λ(f) = |Ĥ|² δ² within [MMSE_FLOOR σ², σ²], so a frequency the last test showed
     mispredicted (δ ≈ 1) is damped far beyond ε σ², and a confirmed one (δ ≈ 0) inverted fully; on the two-post

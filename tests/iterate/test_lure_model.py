@@ -30,6 +30,7 @@ def _run(rig, target, model, law, max_iter=6):
                     progress=False)
 
 
+@pytest.mark.slow
 def test_a_rectifying_damper_takes_fewer_tests_than_on_the_linear_model(asym):
     rig, target, model = asym
     lure = make_law("lure-model", rig=rig, model=model)
@@ -44,6 +45,7 @@ def test_a_rectifying_damper_takes_fewer_tests_than_on_the_linear_model(asym):
     json.dumps(lure.describe(), allow_nan=False)                   # the log's law record is strict JSON
 
 
+@pytest.mark.slow
 def test_it_hands_over_to_the_secant_stage_and_stays_there(asym):
     rig, target, model = asym
     law = make_law("lure-model", rig=rig, model=model, gain_db=1e3)    # no model test can gain that much
@@ -54,6 +56,7 @@ def test_it_hands_over_to_the_secant_stage_and_stays_there(asym):
     assert res.log["nee_dyn_db"].min() < res.log["nee_dyn_db"][1]
 
 
+@pytest.mark.slow
 def test_a_coupled_plant_with_stiffening_corners_takes_fewer_tests_than_adaptive_frf():
     """Several channels: the forces of the corner springs enter where the actuators push (one-path)."""
     rig, target, model = _cell("coupled-2x2")
@@ -67,6 +70,7 @@ def test_a_coupled_plant_with_stiffening_corners_takes_fewer_tests_than_adaptive
     assert n is not None and (n_secant is None or n < n_secant), (n, n_secant)
 
 
+@pytest.mark.slow
 def test_hysteresis_takes_fewer_tests_than_adaptive_frf():
     """The zoo's Bouc-Wen mount: the model with its hysteresis operators earns the model stage."""
     rig, target, model = _cell("bouc-wen", "broadband")
@@ -79,6 +83,7 @@ def test_hysteresis_takes_fewer_tests_than_adaptive_frf():
     assert n is not None and n <= 3 and (n_secant is None or n < n_secant), (n, n_secant)
 
 
+@pytest.mark.slow
 def test_a_refit_that_diverges_keeps_the_model_that_predicted_the_test(asym):
     """Measured on the zoo's pad quarter car (paper-like, 20 s, before the hysteresis operators): every refit after
     the first test diverged in free run on a record; keeping the model that had predicted that test took 3 tests
@@ -116,6 +121,7 @@ def test_where_the_linear_model_is_good_it_is_adaptive_frf_test_for_test():
     assert law.linear_good and law.lure is None and set(law.stages) == {"S"}
 
 
+@pytest.mark.slow
 def test_a_model_that_does_not_beat_the_linear_one_by_the_margin_is_not_used(asym):
     rig, target, model = asym
     law = make_law("lure-model", rig=rig, model=model, margin_db=200.0)
@@ -159,6 +165,7 @@ def test_without_a_model_stage_it_is_adaptive_frf_and_says_why(linear_rig, model
     assert "max_samples = 50" in law.describe()["model_stage"]
 
 
+@pytest.mark.slow
 def test_a_sticking_friction_carriage_takes_one_test():
     """The zoo's friction carriage: the identification at the target's level (its probe's pulses stick, so white
     noise at the response's level would drive it several times the drive the target needs: the level gate

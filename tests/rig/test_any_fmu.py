@@ -191,6 +191,7 @@ def test_model_exchange_matches_co_simulation(which, request, fmu2_path, random_
     assert np.all(diff <= 1e-8 * scale) and np.any(diff > 0)        # RK4 at 0.25 ms vs 0.5 ms
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["me2_path", "me3_path"])
 def test_model_exchange_fmpy_loop_is_identical(which, request, random_drive):
     path = request.getfixturevalue(which)

@@ -50,6 +50,7 @@ def test_repeated_play_is_bit_identical(rig2, rig3, random_drive):
         np.testing.assert_array_equal(first, second)
 
 
+@pytest.mark.slow
 def test_fast_and_fmpy_playback_and_versions_agree(fmu2_path, fmu3_path, rig2, random_drive):
     ref = rig2.play(random_drive)
     for path in (fmu2_path, fmu3_path):
