@@ -33,6 +33,9 @@ def _time(args: list[str]) -> dict:
     proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *args], cwd=ROOT,
                           capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    for ln in proc.stdout.splitlines():              # what did not pass, named on the console
+        if ln.startswith(("FAILED ", "ERROR ")):
+            print(f"bench_suite:   {ln}", file=sys.stderr, flush=True)
     lines = [ln.strip("= ") for ln in proc.stdout.splitlines() if re.search(r"\d+ (passed|failed)", ln)]
     return {"wall_s": wall, "summary": lines[-1] if lines else "(no summary line)", "rc": proc.returncode,
             "load_start": load, "load_end": load_average()}

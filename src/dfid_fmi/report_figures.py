@@ -60,6 +60,17 @@ def _band_edges(f, p, fs, nyq_share=1.0):
     return f_lo, float(min(fs / 2 * nyq_share, max(1.5 * f99, 4 * f_lo)))
 
 
+def _finish(fig, axes, title: str, kind: str, caption: str, xlabel: str | None = None) -> str:
+    """Style every panel (x label, grid, legend outside), title the figure and embed it (:func:`_png`)."""
+    for a in axes:
+        if xlabel is not None:
+            a.set_xlabel(xlabel)
+        _style(a)
+        _legend_outside(a)
+    fig.suptitle(title, fontsize=10)
+    return _png(fig, kind, caption)
+
+
 def _legend_outside(ax, **kw):
     """Legend to the right of the axes, so that it never covers data."""
     handles, labels = ax.get_legend_handles_labels()
@@ -196,13 +207,9 @@ def _fig_time(run, c: str) -> str:
         ax[2].set_ylabel(c)
         for a_ in ax[:2]:
             a_.axvspan(a, b, color="0.85", alpha=0.5, lw=0)
-    for a_ in ax:
-        a_.set_xlabel("time [s]")
-        _style(a_)
-        _legend_outside(a_)
-    fig.suptitle(f"Output {c}: time history\n{run.title}", fontsize=10)
-    return _png(fig, f"time-{c}", f"Output {c}: the target and the best test's response (response.csv), their "
-                "difference, and one window around the largest error (grey in (a) and (b)).")
+    return _finish(fig, ax, f"Output {c}: time history\n{run.title}", f"time-{c}",
+                   f"Output {c}: the target and the best test's response (response.csv), their difference, and one "
+                   "window around the largest error (grey in (a) and (b)).", xlabel="time [s]")
 
 
 def _fig_psd(run, c: str) -> str:
@@ -248,13 +255,9 @@ def _fig_psd(run, c: str) -> str:
     ax[1].set_xlim(f_lo, f_hi)
     ax[0].set_xlim(f_lo, f_hi)
     ax[1].set_ylabel("PSD error [dB]")
-    for a in ax:
-        a.set_xlabel("frequency [Hz]")
-        _style(a)
-        _legend_outside(a)
-    fig.suptitle(f"Output {c}: PSD of target and response\n{run.title}", fontsize=10)
-    return _png(fig, f"psd-{c}", f"Output {c}: PSD of target and best response with the ±{tol:g} dB tolerance "
-                "band around the target's PSD; (b) the response/target ratio per band.")
+    return _finish(fig, ax, f"Output {c}: PSD of target and response\n{run.title}", f"psd-{c}",
+                   f"Output {c}: PSD of target and best response with the ±{tol:g} dB tolerance band around the "
+                   "target's PSD; (b) the response/target ratio per band.", xlabel="frequency [Hz]")
 
 
 def _fig_drive(run, u: str) -> str:
@@ -299,12 +302,9 @@ def _fig_drive(run, u: str) -> str:
     if rate is not None:
         ax[2].text(0.99, 0.03, f"rate limit {rate:g}/s (not in the log)", transform=ax[2].transAxes,
                    ha="right", fontsize=8, color="0.3")
-    for a in ax:
-        _style(a)
-        _legend_outside(a)
-    fig.suptitle(f"Input {u}: drive\n{run.title}", fontsize=10)
-    return _png(fig, f"drive-{u}", f"Input {u}: the best drive, its PSD, and its peak and RMS per iteration from "
-                "log.csv, against the drive limits of run.json (spec.plant.limits).")
+    return _finish(fig, ax, f"Input {u}: drive\n{run.title}", f"drive-{u}",
+                   f"Input {u}: the best drive, its PSD, and its peak and RMS per iteration from log.csv, against "
+                   "the drive limits of run.json (spec.plant.limits).")
 
 
 def _fig_model(run) -> str:
@@ -353,11 +353,8 @@ def _fig_model(run) -> str:
         ax[2].set_title("(c) coherence", fontsize=9, loc="left")
     ax[-1].set_xlabel("frequency [Hz]" + (f" (the identification band, {band[0]:g}–{band[1]:g} Hz)" if band else ""))
     ax[-1].set_xlim(f_lo, f_hi)
-    for a in ax:
-        _style(a)
-        _legend_outside(a)
     method = getattr(model, "method", "?")
-    fig.suptitle(f"Model FRF ({method} model, {getattr(model, 'n_taps', '?')} taps)\n{run.title}", fontsize=10)
     note = "" if coh is not None else f" The {method} model stores no coherence."
-    return _png(fig, "model", f"The model the law ran on (model.npz): FRF magnitude and phase per output/input "
-                f"pair{', and the coherence of its estimate' if coh is not None else ''}.{note}")
+    return _finish(fig, ax, f"Model FRF ({method} model, {getattr(model, 'n_taps', '?')} taps)\n{run.title}", "model",
+                   f"The model the law ran on (model.npz): FRF magnitude and phase per output/input "
+                   f"pair{', and the coherence of its estimate' if coh is not None else ''}.{note}")
