@@ -9,6 +9,7 @@ a traceback.
 
 from __future__ import annotations
 
+import os
 import tempfile
 from pathlib import Path
 
@@ -21,7 +22,10 @@ from hypothesis import strategies as st  # noqa: E402
 
 from dfid_fmi.errors import DfidError  # noqa: E402
 
-FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+#: the same examples on every run (CI must not fail at random); DFID_FUZZ_RANDOM=1 draws new ones (exploring: a
+#: failure found that way becomes a fix and, where it is small, an @example)
+FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+                derandomize=not os.environ.get("DFID_FUZZ_RANDOM"))
 
 #: characters a CSV time history is made of, plus the usual suspects (other separators, quotes, NaN spellings)
 CSV_ALPHABET = "time,yzF0123456789.-+eE\n\r;\t \"'nanifNIN#"

@@ -50,7 +50,7 @@ def read_rpc(path: str | os.PathLike, channels=None, step_size: float | None = N
     try:
         chans, params = rpc3.read(str(path))
     except Exception as exc:  # noqa: BLE001 - the package raises several kinds
-        raise TimeSeriesError(f"{path} is not a readable RPC III file: {exc}") from None
+        raise TimeSeriesError(f"{path} is not a readable RPC III file: {' '.join(str(exc).split())}") from None   # one line
     if not chans:
         raise TimeSeriesError(f"{path} holds no channels")
     names = [c.name for c in chans]
