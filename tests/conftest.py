@@ -4,10 +4,25 @@ if os.environ.get("PYTEST_XDIST_WORKER"):        # one process per core already:
     for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(_var, "1")
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import dfid_fmi
+
+#: the test files that take longest (``--durations``), run first: with ``--dist loadfile`` a worker takes a whole
+#: file, so a long file last in the order would run alone at the end while the other worker idles
+HEAVY_FIRST = ("test_resume.py", "iterate/test_lure_model.py", "identify/test_lure.py", "test_campaign.py",
+               "test_runfolder.py", "test_acceptance.py", "identify/test_auto.py", "test_battery.py",
+               "test_campaign_dask.py", "test_report.py", "test_paper.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    """The files of :data:`HEAVY_FIRST` first, in that order; the others after them, as collected."""
+    here = Path(__file__).parent
+    rank = {here / name: i for i, name in enumerate(HEAVY_FIRST)}
+    items.sort(key=lambda item: rank.get(Path(item.path), len(rank)))          # stable: a file's own order kept
 
 
 @pytest.fixture(scope="session")
