@@ -41,10 +41,10 @@ def _time(args: list[str]) -> dict:
             "load_start": load, "load_end": load_average()}
 
 
-def _write(started: str, rows: list[str]) -> None:
+def _write(started: str, revision: str, rows: list[str]) -> None:
     OUT.write_text("\n".join([
         f"Measured on {platform.platform()} ({os.cpu_count()} CPUs, Python {platform.python_version()}), "
-        f"{started}, commit {commit()}, by `python benchmarks/bench_suite.py`. The load averages (1, 5, 15 min) "
+        f"{started}, commit {revision}, by `python benchmarks/bench_suite.py`. The load averages (1, 5, 15 min) "
         "say whether other jobs shared the machine.",
         "",
         "| run | command | wall [s] | pytest says | load at start | load at end |",
@@ -57,6 +57,7 @@ def main(argv=None) -> int:
     ap.add_argument("--fast-only", action="store_true", help="time the fast subset only")
     a = ap.parse_args(argv)
     started = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
+    revision = commit()                              # what the suite runs: before this bench writes anything
     runs = {k: v for k, v in RUNS.items() if not a.fast_only or v}
     rows = []
     for name, args in runs.items():
@@ -66,7 +67,7 @@ def main(argv=None) -> int:
         command = "python -m pytest" + "".join(f' {x}' if x.startswith("-") else f' "{x}"' for x in args)
         rows.append(f"| {name} | `{command}` | {r['wall_s']:.0f} | {r['summary']} | {r['load_start']} | "
                     f"{r['load_end']} |")
-        _write(started, rows)                        # after every run: a later failure loses nothing measured
+        _write(started, revision, rows)              # after every run: a later failure loses nothing measured
     print(f"bench_suite: wrote {OUT}", file=sys.stderr)
     return 0
 

@@ -13,13 +13,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+#: what the benchmarks write: a change there does not change what they measure
+RESULTS = "benchmarks/results/"
+
+
 def commit() -> str:
-    """``abc1234``, ``abc1234 (uncommitted changes)`` when tracked files differ from it, or ``unknown``."""
+    """``abc1234``, ``abc1234 (uncommitted changes)`` when tracked files other than the results files differ from
+    it, or ``unknown``."""
     try:
         rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
                              check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
-                               capture_output=True, text=True).stdout.strip()
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                                capture_output=True, text=True).stdout.splitlines()
+        dirty = [ln for ln in status if not ln[3:].startswith(RESULTS)]
         return rev + (" (uncommitted changes)" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"

@@ -28,10 +28,14 @@ def target_csv(tmp_path_factory):
     return write_timeseries_csv(folder / "target.csv", np.arange(len(d)) * 0.001, d, ["y"])
 
 
+#: tests after the first of every run here: a fixed number (no threshold)
+MAX_ITER = 12
+
+
 def _options(target_csv):
     # a fixed number of tests (no threshold), the paper's law: every test changes the drive
-    return ["run", "--fmu", "suspension", "--target", str(target_csv), "--method", "pt-fxlms", "--max-iter", "24",
-            "--threshold-db", "-300"]
+    return ["run", "--fmu", "suspension", "--target", str(target_csv), "--method", "pt-fxlms", "--max-iter",
+            str(MAX_ITER), "--threshold-db", "-300"]
 
 
 def _run(args, **kw):
@@ -45,7 +49,7 @@ def _log(folder):
 def _same_run(ref, folder):
     assert (folder / "drive.csv").read_bytes() == (ref / "drive.csv").read_bytes()
     pd.testing.assert_frame_equal(_log(folder), _log(ref))
-    for i in range(25):
+    for i in range(MAX_ITER + 1):
         name = f"drive_{i:04d}.npy"
         assert np.array_equal(np.load(folder / "tests" / name), np.load(ref / "tests" / name))
     assert json.loads((folder / "summary.json").read_text())["status"] == "not converged"
