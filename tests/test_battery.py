@@ -200,7 +200,9 @@ def _with(base, flag, *values):
     return out
 
 
-INFO_LINE = re.compile(r"rig command timeout: \S+ s per test \(")
+#: lines that inform, not err: the rig command's timeout, and a slow step's progress (said after 5 s, which a loaded
+#: machine reaches while the FMU opens and its repeatability probe plays)
+INFO_LINE = re.compile(r"rig command timeout: \S+ s per test \(|.* \.\.\. \(\d+ s\)$|.*: done in \d+ s$")
 
 
 def _case(name, argv, *, setup=None, xfail=None, keeps=None):
