@@ -253,11 +253,12 @@ def _loop_case(plant, n, seconds, law_name, taps, tests, q):
     iterates; a row's ``wall_s`` is its play + log row + the correction after it (one complete
     iteration), so the steady state is the largest ``wall_s`` after the law's memory filled."""
     from dfid_fmi.iterate import run_dfid
+    from dfid_fmi.iterate.stopping import StopRule
 
     rig, model, target = _problem(plant, n, seconds, taps)
     law = _law(law_name)
     t0 = time.perf_counter()
-    res = run_dfid(rig, target, law, model=model, max_iter=tests, threshold_db=-300.0, progress=False)
+    res = run_dfid(rig, target, law, model=model, stop=StopRule(threshold_db=-300.0, max_iter=tests), progress=False)
     total = time.perf_counter() - t0
     wall = res.log["wall_s"].to_numpy()
     q.put(dict(kind="loop", tests=tests, loop_s=total, iteration_s=float(np.max(wall[1:-1])),

@@ -95,13 +95,14 @@ def _project_law(rig, target, model, law, limits, max_iter, options):
     from dfid_fmi.errors import DfidError
     from dfid_fmi.experiments.plain_rpc import RecordingRig
     from dfid_fmi.iterate import make_law, run_dfid
+    from dfid_fmi.iterate.stopping import StopRule
 
     rec = RecordingRig(rig, limits)
     t0 = time.perf_counter()
     try:
         res = run_dfid(rec, target, make_law(law.split("@")[0], rig=rig, model=model, **(options or {})),
-                       model=model, limits=limits, max_iter=max_iter, threshold_db=THRESHOLD_DB,
-                       threshold_on="nee_dyn", stop_rule="every", progress=False)
+                       model=model, limits=limits, progress=False,
+                       stop=StopRule(threshold_db=THRESHOLD_DB, threshold_on="nee_dyn", rule="every", max_iter=max_iter))
     except DfidError as exc:
         return {"tests": None, "played": 0, "note": "n/a: " + str(exc).split(";")[0][:80],
                 "wall_s": round(time.perf_counter() - t0, 2)}
