@@ -7,6 +7,7 @@ options, and both are thin: the work is done by the modules they call.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
 import sys
 import warnings
@@ -220,7 +221,7 @@ def _parse_abort(items) -> dict:
 
 def _run_spec(args):
     from .iterate.stopping import StopRule
-    from .spec import IdentificationSpec, LawSpec, RunSpec, TargetSpec
+    from .spec import TargetSpec
 
     for flag in ("fmu", "target"):
         if getattr(args, flag) is None:
@@ -234,8 +235,15 @@ def _run_spec(args):
                     damage_band=_parse_range(args.damage_band, "--damage-band", "A:B"))
     law_options = {} if args.step is None else {"step": args.step}
     shift = _parse_target_shift(args.target_shift)
-    try:
+    with _shift_errors_as_option():
         return _build_run_spec(args, target, stop, law_options, shift)
+
+
+@contextlib.contextmanager
+def _shift_errors_as_option():
+    """A ``target_shift`` refusal (checked against the outputs and the target's rows) names ``--target-shift``."""
+    try:
+        yield
     except DfidConfigError as exc:
         if exc.field != "target_shift":
             raise
@@ -388,15 +396,11 @@ def _cmd_iterate(args) -> int:
         law_options = {} if args.step is None else {"step": args.step}
         stop = StopRule(threshold_db=args.threshold_db, threshold_on=args.threshold_on, max_iter=args.max_iter)
         shift = _parse_target_shift(args.target_shift)
-        try:
+        with _shift_errors_as_option():
             status = iterate_init(args.target, args.model, args.out, law=args.method, law_options=law_options,
                                   stop=stop, drive0=args.drive0, drive_format=args.drive_format,
                                   abort_response=_parse_abort(args.abort_response), target_shift=shift,
                                   overwrite=args.overwrite)
-        except DfidConfigError as exc:
-            if exc.field != "target_shift":
-                raise
-            raise DfidConfigError("--target-shift" + str(exc)[len("target_shift"):], field="--target-shift") from None
     elif args.iterate_command == "next":
         status = iterate_next(args.folder, args.response, force=args.force)
     elif args.iterate_command == "run":
@@ -855,7 +859,6 @@ _CALLBACK_PACKAGES = ("/llvmlite/", "/numba/")
 def _sigint(signum, frame):
     """Ctrl-C: KeyboardInterrupt, but never inside a finalizer or a C callback — there it is delivered again
     50 ms later, until it lands in ordinary code."""
-    import os
     import threading
 
     f = frame

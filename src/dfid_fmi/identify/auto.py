@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import DivergenceError, DfidConfigError, ExcitationError, StepError
 from .auto_base import (BUDGET_PER_INPUT_S, LEVEL_RANGE, PROBE_SHARE, _capped, _excitation_rms, _long, _memory,
-                        _memory_info, _probe_pulse, _rational_instead, _Replay, _say_quality, _welch_segment,
+                        _memory_info, _probe_pulse, _rational_instead, _Replay, _say_quality, _siso, _welch_segment,
                         check_excitation_level, identification_budget_s, input_scale, target_band_hz)
 from .identify import _noise_maker, _rms_per_input, identify
 from .test_level import LEVEL_GATE, LEVEL_MATCH, PILOT_LEVEL, SECOND_PILOT, _choose_excitation, _test_level_model
@@ -133,8 +133,8 @@ class _WhitePlan:
     given: bool = False              # the excitation's length is given (``duration_s``): not planned
 
     @property
-    def siso(self) -> bool:          # one input, one output: the rational model and the pilot's coherence
-        return self.m_n == 1 and len(self.rig.outputs) == 1
+    def siso(self) -> bool:
+        return _siso(self.rig)
 
     def cap(self, seconds):          # least squares: unknowns per output (M·q) at most a quarter of the samples
         return max(64, int(seconds / self.h) // (4 * self.m_n))

@@ -120,6 +120,11 @@ def _capped(q: int, cap: int, duration_s: float, h: float, rational: bool = Fals
     return q
 
 
+def _siso(rig) -> bool:
+    """One input and one output: the rational model and the pilot's coherence check are for these only."""
+    return len(rig.inputs) == 1 and len(rig.outputs) == 1
+
+
 def _long(n_taps, q_memory: int, q: int, cut: bool, target, siso: bool = True) -> bool:
     """Whether the plant's memory outlasts what the record supports as FIR taps (``q_memory > q``) and the tests
     would need that tail: the probe cut the pulse response, or the memory is as long as the target. Then a

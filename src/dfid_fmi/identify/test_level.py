@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import DivergenceError, ExcitationError, StepError
 from .auto_base import (_cap, _capped, _excitation_rms, _long, _memory, _memory_info, _probe_pulse,
-                        _rational_instead, _Replay, _say_quality, _welch_segment, check_excitation_level,
+                        _rational_instead, _Replay, _say_quality, _siso, _welch_segment, check_excitation_level,
                         target_band_hz)
 from .identify import _noise_maker, _rms_per_input, identify
 
@@ -94,8 +94,8 @@ class _LevelPlan:
     duration_s: float = 0.0
 
     @property
-    def siso(self) -> bool:          # one input, one output: the rational model is fitted for these only
-        return self.m_n == 1 and len(self.rig.outputs) == 1
+    def siso(self) -> bool:
+        return _siso(self.rig)
 
 
 def _harder_pilot(p: _LevelPlan, pilot):
