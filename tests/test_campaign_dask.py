@@ -37,7 +37,7 @@ from dfid_fmi.campaign import run_campaign  # noqa: E402
 
 pytestmark = pytest.mark.slow        # every test here plays a campaign on a local Dask cluster
 
-#: the victim (case 0, submitted first) plays max_iter + 1 = 31 tests of a 60 s target (~0.1 s each),
+#: the victim (case 0, submitted first) plays max_iter + 1 = 31 tests of a 20 s target (tens of ms each),
 #: the threshold out of its reach; the other cases are short
 CAMPAIGN = """
 [campaign]
@@ -58,7 +58,7 @@ start = { linear = true }
 
 [targets.long]
 preset = "broadband"
-duration_s = 60.0
+duration_s = 20.0
 seed = 3
 
 [targets.short]
