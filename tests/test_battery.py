@@ -6,13 +6,10 @@ output folder). The cases cover every subcommand: missing files, folders given f
 and malformed files, wrong columns and channels, NaN, bad numbers for the numeric options, unknown
 names, bad TOML, non-FMU archives.
 
-How the cases run: a process starting ``dfid`` imports numpy, scipy, pandas and fmpy first, which
-costs seconds of CPU before the command does anything. A "zygote" process (``python -c`` with this
-worktree on PYTHONPATH) imports the command once and then forks one child per case; the child sets
-its working folder, sends its stdout and stderr (file descriptors 1 and 2) to files, and runs the
-console entry point :func:`dfid_fmi.cli.console` with the case's arguments, so every case is a
-process of its own with the exit code and output it would have as ``dfid ...``. A few cases also
-run through ``python -m dfid_fmi.cli`` as plain subprocesses (:func:`test_plain_subprocess`), and
+How the cases run: as children forked by the server of :mod:`forkserver` (a process that imported
+the command once), so every case is a process of its own with the exit code and output it would
+have as ``dfid ...``, without paying Python's start-up per case. A few cases also run through
+``python -m dfid_fmi.cli`` as plain subprocesses (:func:`test_plain_subprocess`), and
 ``DFID_BATTERY_PLAIN=1`` runs every case that way (slow).
 
 Every case asserts exit 2, one ``dfid: error:`` line (besides the rig command's timeout line), no
@@ -26,18 +23,20 @@ import re
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
-import textwrap
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import forkserver
+from forkserver import ForkServer
+
 pytestmark = pytest.mark.slow        # every test here plays runs, campaigns or subprocesses for seconds
 
-SRC = Path(__file__).resolve().parents[1] / "src"
 LOCK = "fixed on branch i30-lock"
 HALF = "half-made run folder left: fixed on branch i30-lock (flags and inputs checked before the folder is made)"
 RIGCMD = "fixed on branch i30-rigcmd"
@@ -388,62 +387,6 @@ CASES = [
 
 # --------------------------------------------------------------------------- the runner
 
-_ZYGOTE = textwrap.dedent(r"""
-    import json, os, signal, sys, time, traceback
-    import dfid_fmi.cli, dfid_fmi.spec, dfid_fmi.runner, dfid_fmi.campaign, dfid_fmi.external, dfid_fmi.report, dfid_fmi.describe
-    import dfid_fmi.rig.fmu, dfid_fmi.identify, dfid_fmi.rpc, pandas
-    jobs, parallel, timeout = json.load(sys.stdin), int(sys.argv[1]), float(sys.argv[2])
-    results, running, queue = {}, {}, list(jobs)
-
-    def child(job):
-        os.chdir(job["cwd"])
-        fd_in = os.open(os.devnull, os.O_RDONLY)
-        os.dup2(fd_in, 0)
-        for fd, name in ((1, "stdout"), (2, "stderr")):
-            os.dup2(os.open(job[name], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644), fd)
-        sys.argv = ["dfid"] + job["argv"]
-        try:
-            rc = dfid_fmi.cli.console()
-        except SystemExit as exc:
-            rc = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-            if exc.code is not None and not isinstance(exc.code, int):
-                print(exc.code, file=sys.stderr)
-        except BaseException:
-            traceback.print_exc()
-            rc = 1
-        sys.stdout.flush(); sys.stderr.flush()
-        os._exit(rc)
-
-    while queue or running:
-        while queue and len(running) < parallel:
-            job = queue.pop(0)
-            sys.stdout.flush(); sys.stderr.flush()
-            pid = os.fork()
-            if pid == 0:
-                child(job)
-            running[pid] = (job, time.monotonic())
-        pid, status = os.waitpid(-1, os.WNOHANG)
-        if pid == 0:
-            now = time.monotonic()
-            for p, (job, t0) in list(running.items()):
-                if now - t0 > timeout:
-                    os.kill(p, signal.SIGKILL)
-                    results[job["id"]] = {"rc": "timeout", "wall": now - t0}
-            time.sleep(0.02)
-            continue
-        job, t0 = running.pop(pid)
-        if job["id"] not in results:
-            results[job["id"]] = {"rc": os.waitstatus_to_exitcode(status), "wall": time.monotonic() - t0}
-    json.dump(results, sys.stdout)
-""")
-
-
-def _env():
-    env = dict(os.environ, PYTHONPATH=str(SRC) + os.pathsep + os.environ.get("PYTHONPATH", ""),
-               OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1", MPLBACKEND="Agg")
-    return env
-
-
 def _prepare(case, root: Path, fixtures: Path, name: str) -> dict:
     cwd = root / name
     cwd.mkdir()
@@ -462,9 +405,33 @@ def _listing(path: Path) -> list:
     return sorted(str(p.relative_to(path)) for p in path.rglob("*"))
 
 
+def _forked(jobs, parallel: int, timeout_s: float) -> dict:
+    """Every job as a forked ``dfid`` process (:mod:`forkserver`), ``parallel`` at a time; one over ``timeout_s``
+    is killed and recorded as ``"timeout"``."""
+    import time
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    results, running, queue = {}, {}, list(jobs)
+    with ForkServer() as server:
+        while queue or running:
+            while queue and len(running) < parallel:
+                job = queue.pop(0)
+                pid = server.start(job["argv"], job["cwd"], job["stdout"], job["stderr"])
+                running[server.ended(pid)] = (job, pid, time.monotonic())
+            finished, _ = wait(list(running), timeout=0.5, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                job, _, t0 = running.pop(fut)
+                results.setdefault(job["id"], {"rc": fut.result(), "wall": time.monotonic() - t0})
+            for job, pid, t0 in running.values():
+                if job["id"] not in results and time.monotonic() - t0 > timeout_s:
+                    os.kill(pid, signal.SIGKILL)
+                    results[job["id"]] = {"rc": "timeout", "wall": time.monotonic() - t0}
+    return results
+
+
 @pytest.fixture(scope="module")
 def battery(tmp_path_factory):
-    """Every case run once (in forked children of a zygote, or as plain subprocesses): ``{id: result}``."""
+    """Every case run once (forked by the fork server, or as plain subprocesses): ``{id: result}``."""
     import time
 
     root = tmp_path_factory.mktemp("battery")
@@ -482,15 +449,12 @@ def battery(tmp_path_factory):
             with open(job["stdout"], "w") as out, open(job["stderr"], "w") as err:
                 try:
                     p = subprocess.run([sys.executable, "-m", "dfid_fmi.cli", *job["argv"]], cwd=job["cwd"],
-                                       stdout=out, stderr=err, stdin=subprocess.DEVNULL, env=_env(), timeout=120)
+                                       stdout=out, stderr=err, stdin=subprocess.DEVNULL, env=forkserver.env(), timeout=120)
                     results[job["id"]] = {"rc": p.returncode}
                 except subprocess.TimeoutExpired:
                     results[job["id"]] = {"rc": "timeout"}
     else:
-        p = subprocess.run([sys.executable, "-c", _ZYGOTE, "3", "90"], input=json.dumps(jobs), capture_output=True,
-                           text=True, env=_env(), timeout=600)
-        assert p.returncode == 0, p.stderr
-        results = json.loads(p.stdout)
+        results = _forked(jobs, parallel=3, timeout_s=90.0)
     wall = time.perf_counter() - t0
     for job in jobs:
         r = results[job["id"]]
@@ -535,7 +499,7 @@ _PLAIN = ["run-target-nan", "convert-unknown-suffix", "campaign-cases_empty", "i
 def test_plain_subprocess(battery, tmp_path, name):
     r = battery[name]
     p = subprocess.run([sys.executable, "-m", "dfid_fmi.cli", *r["argv"]], cwd=tmp_path, capture_output=True,
-                       text=True, env=_env(), timeout=120)
+                       text=True, env=forkserver.env(), timeout=120)
     assert "Traceback" not in p.stdout + p.stderr, p.stderr
     assert p.returncode == r["rc"] == 2
     assert p.stderr.replace(str(tmp_path), "CWD") == r["stderr"].replace(r["cwd"], "CWD")

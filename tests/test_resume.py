@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -15,6 +16,7 @@ import pytest
 
 from dfid_fmi.io import write_timeseries_csv
 from dfid_fmi.targets import preset_target
+from forkserver import ForkServer
 
 pytestmark = pytest.mark.usefixtures("fmu2_path")     # the bundled FMU is built
 
@@ -42,6 +44,27 @@ def _run(args, **kw):
     return subprocess.run(DFID + args, capture_output=True, text=True, timeout=300, **kw)
 
 
+@pytest.fixture(scope="module")
+def server():
+    """The runs here are forked ``dfid`` processes (:mod:`forkserver`): a SIGKILL or SIGINT meets the command as it
+    meets ``dfid`` started from a shell, without a Python start-up per run."""
+    with ForkServer() as s:
+        yield s
+
+
+def _start(server, args, stem: Path) -> int:
+    return server.start(args, stem.parent, stem.with_name(stem.name + ".out"), stem.with_name(stem.name + ".err"))
+
+
+def _output(stem: Path) -> str:
+    return stem.with_name(stem.name + ".out").read_text() + stem.with_name(stem.name + ".err").read_text()
+
+
+def _dfid(server, args, stem: Path, timeout=300) -> tuple[int, str]:
+    """``dfid args...`` run to its end: (exit code, stdout + stderr)."""
+    return server.wait(_start(server, args, stem), timeout), _output(stem)
+
+
 def _log(folder):
     return pd.read_csv(folder / "log.csv").drop(columns=["wall_s"])
 
@@ -56,42 +79,43 @@ def _same_run(ref, folder):
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory, target_csv):
+def reference(tmp_path_factory, target_csv, server):
     ref = tmp_path_factory.mktemp("resume_ref") / "run"
     t0 = time.perf_counter()
-    proc = _run(_options(target_csv) + ["--out", str(ref)])
-    assert proc.returncode == 0, proc.stderr
+    rc, text = _dfid(server, _options(target_csv) + ["--out", str(ref)], ref)
+    assert rc == 0, text
     return ref, time.perf_counter() - t0
 
 
-def _interrupt_and_resume(target_csv, ref, folder, sig, delay):
-    proc = subprocess.Popen(DFID + _options(target_csv) + ["--out", str(folder)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONFAULTHANDLER": "1"})
+def _interrupt_and_resume(server, target_csv, folder, sig, delay):
+    pid = _start(server, _options(target_csv) + ["--out", str(folder)], folder)
     if sig == signal.SIGINT:
         # Ctrl-C once the run has started (an interrupt during Python's own start-up is not ours to catch)
         deadline = time.time() + 60
-        while proc.poll() is None and not (folder / "run.json").is_file() and time.time() < deadline:
+        while not server.done(pid) and not (folder / "run.json").is_file() and time.time() < deadline:
             time.sleep(0.01)
     time.sleep(delay)
-    proc.send_signal(sig)
+    if not server.done(pid):
+        os.kill(pid, sig)
     try:
-        out, err = proc.communicate(timeout=120)
-    except subprocess.TimeoutExpired:
+        rc = server.wait(pid, timeout=120)
+    except TimeoutError:
         # seen once in CI (2026-12-22): a run interrupted before its first test printed its message and did not
         # exit. SIGABRT makes the faulthandler print every thread's stack, so a recurrence says where it hangs.
-        proc.send_signal(signal.SIGABRT)
-        out, err = proc.communicate(timeout=60)
+        os.kill(pid, signal.SIGABRT)
+        server.wait(pid, timeout=60)
         pytest.fail(f"the run did not exit within 120 s of {signal.Signals(sig).name} (sent {delay:.2f} s in); "
-                    f"its stderr, with every thread's stack:\n{err[-6000:]}")
-    first = (proc.returncode, out + err)
+                    f"its stderr, with every thread's stack:\n{_output(folder)[-6000:]}")
+    first = (rc, _output(folder))
     # a run killed before it wrote run.json has played nothing: resume it with its options
     bare = (folder / "run.json").is_file()
-    again = _run((["run"] if bare else _options(target_csv)) + ["--resume", str(folder)])
-    return first, (again.returncode, again.stdout + again.stderr)
+    again = _dfid(server, (["run"] if bare else _options(target_csv)) + ["--resume", str(folder)],
+                  folder.with_name(folder.name + "-resume"))
+    return first, again
 
 
 @pytest.mark.slow
-def test_killed_or_interrupted_runs_resume_to_the_uninterrupted_run(reference, target_csv, tmp_path):
+def test_killed_or_interrupted_runs_resume_to_the_uninterrupted_run(reference, target_csv, tmp_path, server):
     ref, wall = reference
     # stratified random instants: one in each of 8 equal slices of the run's wall time (every stage of the
     # run is hit, with 8 runs instead of the 20 uniform draws that left gaps by chance), likewise 4 Ctrl-C
@@ -103,7 +127,7 @@ def test_killed_or_interrupted_runs_resume_to_the_uninterrupted_run(reference, t
     plan = [(signal.SIGKILL, d) for d in instants(wall, 8)]
     plan += [(signal.SIGINT, d) for d in instants(0.7 * wall, 4)]          # counted from the run's start
     with ThreadPoolExecutor(2) as pool:
-        outcomes = list(pool.map(lambda a: _interrupt_and_resume(target_csv, ref, tmp_path / f"k{a[0]}", *a[1]),
+        outcomes = list(pool.map(lambda a: _interrupt_and_resume(server, target_csv, tmp_path / f"k{a[0]}", *a[1]),
                                  enumerate(plan)))
     for i, ((sig, delay), (first, again)) in enumerate(zip(plan, outcomes)):
         where = f"{signal.Signals(sig).name} after {delay:.2f} s"

@@ -275,9 +275,7 @@ def write_html_report(folder, out_path=None, *, progress: bool = False):
     from pathlib import Path
 
     from .errors import RunFolderError
-    from .runfolder import RunFolder
 
-    _mpl()
     folder = Path(folder)
     if not folder.is_dir():
         raise RunFolderError(f"report folder not found: {folder}", field="folder")
