@@ -46,3 +46,4 @@ def random_drive():
     white = rng.normal(size=25_000)
     b, a = signal.butter(4, 20.0, fs=1000.0)
     return 1500.0 * signal.lfilter(b, a, white) / 0.2
+

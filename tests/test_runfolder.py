@@ -27,6 +27,11 @@ def _run(args):
     return main(["run", "--fmu", "suspension"] + args)
 
 
+#: a law for the tests whose point is the run folder, not the law: no offline model fit before each test
+#: (the default law's resume is tested below, in test_resume_keeps_the_default_laws_model_stage)
+FOLDER_LAW = ["--method", "inverse-frf"]
+
+
 def test_a_failed_write_names_the_file_and_leaves_no_temporary(tmp_path):
     def full(tmp):
         tmp.write_text("half")
@@ -58,7 +63,7 @@ def test_little_motion_around_an_offset_is_not_a_convergence(tmp_path):
     t = np.arange(4000) * H
     path = write_timeseries_csv(tmp_path / "small.csv", t, -0.0437 + 3e-4 * np.sin(2 * np.pi * 1.3 * t), ["y"])
     out = tmp_path / "o"
-    assert _run(["--target", str(path), "--out", str(out), "--max-iter", "2"]) == 0
+    assert _run(["--target", str(path), "--out", str(out), "--max-iter", "2"] + FOLDER_LAW) == 0
     summary = json.loads((out / "summary.json").read_text())
     # the paper's NEE of the zero drive is already below -25 dB: only the dynamic NEE tells the truth
     assert summary["threshold_on"] == "nee_dyn" and summary["iterations_to_threshold"] is None
@@ -67,15 +72,15 @@ def test_little_motion_around_an_offset_is_not_a_convergence(tmp_path):
 @pytest.mark.slow
 def test_a_folder_holding_another_run_is_refused_unless_overwritten(target, tmp_path, capsys):
     out = tmp_path / "o"
-    assert _run(["--target", str(target), "--out", str(out), "--max-iter", "2"]) == 0
+    assert _run(["--target", str(target), "--out", str(out), "--max-iter", "2"] + FOLDER_LAW) == 0
     (out / "drive.drv").write_text("stale")                       # a leftover of another run
     with pytest.raises(RunFolderError, match="drive.drv is not from the run"):
         from dfid_fmi.report import write_html_report
 
         write_html_report(out)
-    assert _run(["--target", str(target), "--out", str(out), "--max-iter", "3"]) == 2
+    assert _run(["--target", str(target), "--out", str(out), "--max-iter", "3"] + FOLDER_LAW) == 2
     assert "differs in stop.max_iter (2 there, 3 now)" in capsys.readouterr().err
-    assert _run(["--target", str(target), "--out", str(out), "--max-iter", "3", "--overwrite"]) == 0
+    assert _run(["--target", str(target), "--out", str(out), "--max-iter", "3", "--overwrite"] + FOLDER_LAW) == 0
     assert not (out / "drive.drv").exists()
     assert json.loads((out / "run.json").read_text())["spec"]["stop"]["max_iter"] == 3
     assert main(["report", str(out)]) == 0
@@ -84,10 +89,12 @@ def test_a_folder_holding_another_run_is_refused_unless_overwritten(target, tmp_
 @pytest.mark.slow
 def test_resume_in_python_is_bit_identical_with_seeded_noise(tmp_path):
     from dfid_fmi.runner import execute
-    from dfid_fmi.spec import PlantSpec, RunSpec, StopRule, TargetSpec
+    from dfid_fmi.spec import LawSpec, PlantSpec, RunSpec, StopRule, TargetSpec
 
+    # adaptive-frf: a law whose every step depends on all the tests before it (its secant FRF updates)
     spec = RunSpec(plant=PlantSpec(fmu="suspension", outputs=("y",)), target=TargetSpec(preset="paper-like",
-                   duration_s=4.0), stop=StopRule(threshold_db=-300, max_iter=6), noise_db=40.0, noise_seed=3)
+                   duration_s=4.0), stop=StopRule(threshold_db=-300, max_iter=6), noise_db=40.0, noise_seed=3,
+                   law=LawSpec("adaptive-frf"))
     ref = execute(spec, tmp_path / "ref", progress=False)
     part = tmp_path / "part"
     shutil.copytree(tmp_path / "ref", part, ignore=shutil.ignore_patterns(".dfid-lock"))   # the same run, played
@@ -165,9 +172,9 @@ def test_identify_range_checks_its_options(capsys):
 @pytest.mark.slow
 def test_drive0_starts_from_a_given_drive(target, tmp_path):
     first = tmp_path / "a"
-    assert _run(["--target", str(target), "--out", str(first), "--max-iter", "2", "--threshold-db", "-300"]) == 0
+    assert _run(["--target", str(target), "--out", str(first), "--max-iter", "2", "--threshold-db", "-300"] + FOLDER_LAW) == 0
     second = tmp_path / "b"
     assert _run(["--target", str(target), "--out", str(second), "--max-iter", "0", "--drive0",
-                 str(first / "drive.csv")]) == 0
+                 str(first / "drive.csv")] + FOLDER_LAW) == 0
     a, b = pd.read_csv(first / "log.csv"), pd.read_csv(second / "log.csv")
     assert b["nee_db"].iloc[0] == pytest.approx(a["nee_db"].min(), abs=1e-9)
