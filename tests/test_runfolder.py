@@ -59,6 +59,27 @@ def test_targets_no_run_can_replay_are_refused(tmp_path, kind, message, capsys):
     assert message in err and str(path) in err and "Traceback" not in err
 
 
+def test_the_target_and_model_files_are_checked_before_the_fmu_plays_its_repeatability_probe(target, tmp_path,
+                                                                                             monkeypatch, capsys):
+    from dfid_fmi.rig import FmuRig
+
+    probes = []                # every play of the probe, however the rig was opened
+    check = FmuRig._check_repeatability
+    monkeypatch.setattr(FmuRig, "_check_repeatability", lambda rig: probes.append(rig.path.name) or check(rig))
+    t = np.arange(4000) * H
+    y = np.sin(2 * np.pi * t)
+    y[700] = np.nan
+    bad = write_timeseries_csv(tmp_path / "nan.csv", t, y, ["y"])
+    assert _run(["--target", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "NaN" in capsys.readouterr().err and probes == [] and not (tmp_path / "o").exists()
+    (tmp_path / "fake.npz").write_text("not a model")
+    assert _run(["--target", str(target), "--out", str(tmp_path / "o"), "--model", str(tmp_path / "fake.npz")]) == 2
+    assert "is not a saved model" in capsys.readouterr().err and probes == [] and not (tmp_path / "o").exists()
+    out = tmp_path / "good"
+    assert _run(["--target", str(target), "--out", str(out), "--max-iter", "0"] + FOLDER_LAW) == 0
+    assert len(probes) == 1 and json.loads((out / "summary.json").read_text())["status"] == "not converged"
+
+
 def test_little_motion_around_an_offset_is_not_a_convergence(tmp_path):
     t = np.arange(4000) * H
     path = write_timeseries_csv(tmp_path / "small.csv", t, -0.0437 + 3e-4 * np.sin(2 * np.pi * 1.3 * t), ["y"])

@@ -158,13 +158,14 @@ def _cmd_identify(args) -> int:
                 "epochs": "--epochs", "mu_n": "--mu", "nperseg": "--nperseg", "seed": "--seed"}.get(exc.field, exc.field)
         raise DfidConfigError(f"{flag} {str(exc).split(': ', 1)[-1]}", field=flag) from None
     plant = _plant_spec(args)
-    with open_rig(plant) as rig:
+    with open_rig(plant, check_repeatability=False) as rig:
         drive = None
-        if args.drive:   # read (and checked) before the identification is played
+        if args.drive:   # read (and checked) before anything is played, the repeatability probe too
             _, drive, _ = read_timeseries_csv(args.drive, channels=rig.inputs, step_size=rig.step_size)
         if band is not None and band[1] > 0.5 / rig.step_size:
             raise DfidConfigError(f"--band {args.band}: the high edge {band[1]:g} Hz is above the rig's Nyquist "
                                   f"frequency {0.5 / rig.step_size:g} Hz (step {rig.step_size:g} s)", field="--band")
+        rig.check_repeatability()
         if not args.output:
             print(f"identify: fitting every output of the FMU, {list(rig.outputs)} (--output NAME, repeatable, "
                   "fits only those: a run uses its target's columns)", file=sys.stderr, flush=True)

@@ -32,12 +32,15 @@ def _fail(field_: str, message: str):
 
 # --------------------------------------------------------------------------- the run's steps
 
-def open_rig(plant: PlantSpec):
-    """An :class:`~dfid_fmi.rig.FmuRig` for a plant spec (a context manager; drive limits are the loop's)."""
+def open_rig(plant: PlantSpec, *, check_repeatability: bool = True):
+    """An :class:`~dfid_fmi.rig.FmuRig` for a plant spec (a context manager; drive limits are the loop's).
+
+    ``check_repeatability=False`` leaves the probe to the caller (:meth:`~dfid_fmi.rig.FmuRig.check_repeatability`)."""
     from .rig import FmuRig
 
     kwargs = {"step_size": plant.step_size} if plant.step_size is not None else {}
-    return FmuRig(plant.path, inputs=plant.inputs, outputs=plant.outputs, start_values=plant.start or None, **kwargs)
+    return FmuRig(plant.path, inputs=plant.inputs, outputs=plant.outputs, start_values=plant.start or None,
+                  check_repeatability=check_repeatability, **kwargs)
 
 
 def load_target(spec: TargetSpec, rig) -> np.ndarray:
@@ -135,12 +138,12 @@ def _execute(spec, folder, *, rig, model, target, law, drive0, keep_responses, p
     out = folder.path
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
-        if rig is None:
+        probe = rig is None       # the FMU's repeatability probe plays after the input files are checked
+        if probe:
             from .progress import slow_step
 
-            with slow_step(f"run: opening {spec.plant.path.name} (and checking that it plays repeatably)",
-                           enabled=progress):
-                rig = stack.enter_context(open_rig(spec.plant))
+            with slow_step(f"run: opening {spec.plant.path.name}", enabled=progress):
+                rig = stack.enter_context(open_rig(spec.plant, check_repeatability=False))
         if target is None:
             target = load_target(spec.target, rig)
         check_target(target, rig.outputs, rig.step_size, where=spec.target.file or f"preset {spec.target.preset}")
@@ -156,6 +159,10 @@ def _execute(spec, folder, *, rig, model, target, law, drive0, keep_responses, p
             target = shift_target(target, shifts)
         if drive0 is None and spec.drive0 is not None:
             drive0 = _read_drive0(spec.drive0, rig, target.shape[0])
+        given = _given_model(spec, rig) if model is None and not resume else None
+        if probe:
+            with slow_step(f"run: checking that {spec.plant.path.name} plays repeatably", enabled=progress):
+                rig.check_repeatability()
         done = folder.claim(_fingerprint(spec, target, drive0, model, law), spec.to_dict(), resume=resume,
                             overwrite=overwrite)
         folder.check_space(_planned_bytes(spec, target, rig))
@@ -164,7 +171,7 @@ def _execute(spec, folder, *, rig, model, target, law, drive0, keep_responses, p
         if model is None and done:
             model = folder.saved_model()
         if model is None:
-            model = _model_for(spec, rig, target, progress)
+            model = given if given is not None else _model_for(spec, rig, target, progress)
         model.save(out / "model.npz")
         law = law or spec.law.make(rig=rig, model=model)
         if hasattr(law, "progress"):   # a law with slow offline steps says them (lure-model)
@@ -272,6 +279,18 @@ def with_noise(spec: RunSpec, rig, target):
 
     ref = np.sqrt(np.mean((target - target.mean(axis=0)) ** 2, axis=0))
     return NoisyRig(rig, snr_db=spec.noise_db, reference_rms=ref, seed=spec.noise_seed)
+
+
+def _given_model(spec, rig):
+    """The model file the spec names (``--model``), loaded and checked against the rig; None without one."""
+    if spec.model is None:
+        return None
+    from .identify import LinearModel
+    from .iterate.loop import check_model
+
+    model = LinearModel.load(spec.model)
+    check_model(model, rig)
+    return model
 
 
 def _model_for(spec, rig, target, progress):

@@ -189,7 +189,8 @@ def ramp_levels(ramp) -> list:
     return [start + i * step for i in range(n)] + [0.0]
 
 
-def _check_model(model, rig) -> None:
+def check_model(model, rig) -> None:
+    """Refuse a model of other channels or another step than the rig's (:class:`~dfid_fmi.errors.DfidConfigError`)."""
     if model is None:
         return
     if tuple(model.inputs) != tuple(rig.inputs) or tuple(model.outputs) != tuple(rig.outputs):
@@ -533,7 +534,7 @@ def _start(rig, target, law, model, drive0, stop, rollback, slices, slice_taper_
     log = IterationLog(target, rig.inputs, rig.outputs, weights=_as_weights(channel_weights, rig.outputs),
                        damage_exponent=damage_exponent, path=log_path, step_size=rig.step_size,
                        srs_damping=srs_damping)
-    _check_model(model, rig)
+    check_model(model, rig)
     law.scale = 1.0
     law.setup(model, target, mask)
     run = _RunState(rig, target, law, _as_drive0(drive0, target.shape[0], len(rig.inputs)),

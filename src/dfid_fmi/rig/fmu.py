@@ -20,6 +20,7 @@ the FMU is opened; :class:`FmuRig` itself is version- and kind-free.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import sys
@@ -215,7 +216,6 @@ class FmuRig(Rig):
 
     def _open(self, check_repeatability: bool = True):
         import fmpy
-        from fmpy.fmi1 import FMICallException
 
         md = self.model_description
         unzip, self._tmpdir = extract_fmu(self.path)
@@ -229,8 +229,7 @@ class FmuRig(Rig):
             raise FmuLoadError(f"FMU {self.path} has no binary for this platform ({plat}); it has "
                                f"{have or 'no binaries'}. Rebuild or re-export it for {plat}")
         self._unzip = unzip
-        cwd = os.getcwd()
-        try:
+        with self._closed_on_failure():
             self._fmi.load(unzip, ident, md.guid)
             self._fmi.initialize(self.start_time, self._start_plan)
             self._read_unselected_inputs()
@@ -240,6 +239,15 @@ class FmuRig(Rig):
             self._needs_reinit = False
             if check_repeatability:
                 self._check_repeatability()
+
+    @contextlib.contextmanager
+    def _closed_on_failure(self):
+        """Loading, initializing or probing failed: the rig is closed and the error names the FMU."""
+        from fmpy.fmi1 import FMICallException
+
+        cwd = os.getcwd()
+        try:
+            yield
         except (FmuLoadError, VariableError):
             self.close()
             raise
@@ -251,6 +259,15 @@ class FmuRig(Rig):
             self.close()
             what = "failed to initialize" if isinstance(exc, FMICallException) else "cannot be loaded"
             raise FmuLoadError(f"FMU {self.path} {what}: {exc}" + (f" FMU log: {msgs}" if msgs else "")) from None
+
+    def check_repeatability(self) -> None:
+        """The probe that ``check_repeatability=True`` plays when opening (see the class), played now.
+
+        For a caller that checks its other inputs before spending the probe's plays: ``dfid run``
+        opens the rig with ``check_repeatability=False``, checks the target file, then calls this.
+        A refused FMU closes the rig (:class:`~dfid_fmi.errors.NotRepeatableError`)."""
+        with self._closed_on_failure():
+            self._check_repeatability()
 
     def _read_unselected_inputs(self) -> None:
         """Array input elements that are not channels keep the value the FMU has after initialization."""
