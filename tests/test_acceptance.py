@@ -80,8 +80,11 @@ def test_run_stops_on_acceptance_and_the_summary_says_which_criterion(tmp_path, 
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("fmu, channels", [("suspension", ["y"]), ("halfcar", ["y_front", "y_rear"])])
-def test_ramped_runs_with_an_acceptance_rule_converge(tmp_path, fmu, channels, capsys):
+# the default law on the suspension; on the half car adaptive-frf, which plays as many tests there without the
+# default law's offline Lur'e fits of two channels before every test (the ramp and the rule are the point here)
+@pytest.mark.parametrize("fmu, channels, law", [("suspension", ["y"], []),
+                                               ("halfcar", ["y_front", "y_rear"], ["--method", "adaptive-frf"])])
+def test_ramped_runs_with_an_acceptance_rule_converge(tmp_path, fmu, channels, law, capsys):
     from dfid_fmi.cli import main
     from dfid_fmi.io import write_timeseries_csv
     from dfid_fmi.targets import preset_target
@@ -91,7 +94,7 @@ def test_ramped_runs_with_an_acceptance_rule_converge(tmp_path, fmu, channels, c
     target = write_timeseries_csv(tmp_path / "t.csv", np.arange(len(d)) * 0.001, d, channels)
     out = tmp_path / fmu
     assert main(["run", "--fmu", fmu, "--target", str(target), "--out", str(out), "--ramp", "-12:3", "--max-iter", "40",
-                 "--accept", "rms_pct<=5,peak_pct<=10,psd_db<=1.5,damage=0.9:1.1"]) == 0
+                 "--accept", "rms_pct<=5,peak_pct<=10,psd_db<=1.5,damage=0.9:1.1"] + law) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "converged" and summary["acceptance"]["accepted"]
     assert summary["ramp"] == [-12.0, 3.0] and summary["best_level_db"] == 0.0
