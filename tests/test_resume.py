@@ -197,11 +197,14 @@ law = "pt-fxlms"
 law = "inverse-frf"
 """)
     ref = tmp_path / "ref"
+    t0 = time.perf_counter()
     assert _run(["campaign", str(toml), "--out", str(ref), "--workers", "1"]).returncode == 0
+    wall = time.perf_counter() - t0
     t0 = time.perf_counter()
     out = tmp_path / "killed"
+    # one kill in each third of the campaign's wall time: in its start-up, its identification, its cases
     rng = np.random.default_rng(7)
-    for delay in rng.uniform(1.0, 8.0, 4):
+    for delay in (np.arange(3) + rng.uniform(0.0, 1.0, 3)) * wall / 3:
         proc = subprocess.Popen(DFID + ["campaign", str(toml), "--out", str(out), "--workers", "1"],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         time.sleep(delay)
