@@ -11,11 +11,14 @@ import pytest
 
 import dfid_fmi
 
-#: the test files that take longest (``--durations``), run first: with ``--dist loadfile`` a worker takes a whole
-#: file, so a long file last in the order would run alone at the end while the other worker idles
-HEAVY_FIRST = ("test_resume.py", "iterate/test_lure_model.py", "identify/test_lure.py", "test_campaign.py",
-               "test_runfolder.py", "test_acceptance.py", "identify/test_auto.py", "test_battery.py",
-               "test_campaign_dask.py", "test_report.py", "test_paper.py")
+#: the test files that take longest (``--durations``), longest first: with ``--dist loadfile`` a worker takes a
+#: whole file, so a long file last in the order would run alone at the end while the other worker idles (the
+#: order holds with ``--no-loadscope-reorder``, pyproject's addopts: xdist would otherwise sort files by their
+#: number of tests)
+HEAVY_FIRST = ("iterate/test_lure_model.py", "identify/test_lure.py", "test_resume.py", "test_campaign.py",
+               "test_battery.py", "test_acceptance.py", "test_paper.py", "test_report.py", "test_runfolder.py",
+               "test_lock_and_digests.py", "identify/test_auto.py", "test_campaign_dask.py",
+               "test_rig_command_faults.py", "test_external.py")
 
 
 def pytest_collection_modifyitems(config, items):
