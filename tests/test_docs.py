@@ -65,3 +65,20 @@ def test_included_results_files_exist():
     for page in DOCS.rglob("*.md"):
         for path in re.findall(r'^--8<-- "([^"]+)"', page.read_text(encoding="utf-8"), flags=re.M):
             assert (ROOT / path).is_file(), f"{page.relative_to(ROOT)} includes a missing file {path}"
+
+
+def test_the_readmes_set_up_and_suite_times_are_the_ones_bench_suite_wrote():
+    """README.md quotes the times of its two set-up commands between markers that benchmarks/bench_suite.py
+    rewrites from the run that wrote benchmarks/results/suite.md: the same commit, the same wall times."""
+    text = README.read_text(encoding="utf-8")
+    assert "<!-- bench_suite -->" in text and "<!-- /bench_suite -->" in text, "README.md lost its bench_suite markers"
+    block = text.split("<!-- bench_suite -->", 1)[1].split("<!-- /bench_suite -->", 1)[0]
+    suite = (ROOT / "benchmarks" / "results" / "suite.md").read_text(encoding="utf-8")
+    commit = re.search(r"commit ([0-9a-f]{7,})", suite).group(1)
+    assert f"commit {commit}" in block, (commit, block)
+    walls = {row.split("|")[1].strip(): int(row.split("|")[3]) for row in suite.splitlines()
+             if row.startswith("| ") and row.split("|")[3].strip().isdigit()}
+    assert {"set-up", "whole suite"} <= set(walls), walls
+    for wall in walls.values():
+        minutes, seconds = divmod(wall, 60)
+        assert (f"{minutes} min {seconds} s" if minutes else f"{seconds} s") in block, (wall, block)
