@@ -27,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from provenance import ROOT, commit, load_average  # noqa: E402
 
 OUT = ROOT / "benchmarks" / "results" / "suite.md"
+PARTIAL = OUT.with_name("suite.md.partial")         # the rows measured so far, while the bench runs
 README = ROOT / "README.md"
 RUNS = {"whole suite": [], "fast subset": ["-m", "not slow"]}
 SETUP = 'python3 -m venv .venv && . .venv/bin/activate && pip install -e ".[test]"'
@@ -62,8 +63,8 @@ def _time(args: list[str]) -> dict:
             "load_start": load, "load_end": load_average()}
 
 
-def _write(started: str, revision: str, rows: list[str]) -> None:
-    OUT.write_text("\n".join([
+def _write(started: str, revision: str, rows: list[str], path: Path = OUT) -> None:
+    path.write_text("\n".join([
         f"Measured on {platform.platform()} ({os.cpu_count()} CPUs, Python {platform.python_version()}), "
         f"{started}, commit {revision}, by `python benchmarks/bench_suite.py`. The load averages (1, 5, 15 min) "
         "say whether other jobs shared the machine.",
@@ -111,7 +112,7 @@ def main(argv=None) -> int:
         rows.append(f"| set-up | `{SETUP}` | {r['wall_s']:.0f} | {r['summary']} | {r['load_start']} | "
                     f"{r['load_end']} |")
         walls["set-up"] = r["wall_s"]
-        _write(started, revision, rows)
+        _write(started, revision, rows, PARTIAL)
     for name, args in runs.items():
         print(f"bench_suite: timing the {name} (python -m pytest {' '.join(args)})", file=sys.stderr, flush=True)
         r = _time(args)
@@ -120,7 +121,9 @@ def main(argv=None) -> int:
         rows.append(f"| {name} | `{command}` | {r['wall_s']:.0f} | {r['summary']} | {r['load_start']} | "
                     f"{r['load_end']} |")
         walls[name] = r["wall_s"]
-        _write(started, revision, rows)              # after every run: a later failure loses nothing measured
+        _write(started, revision, rows, PARTIAL)     # after every run: a later failure loses nothing measured
+    # suite.md and the README's sentence change together, at the end (the suite holds one to the other)
+    PARTIAL.replace(OUT)
     if "set-up" in walls and "whole suite" in walls:
         _readme(started, revision, walls)
     print(f"bench_suite: wrote {OUT}", file=sys.stderr)

@@ -149,7 +149,9 @@ def test_campaign_with_rpc_target_and_drv_output(tmp_path):
 
 def test_failed_case_is_recorded_and_others_go_on(tmp_path, capsys):
     # valid on load (an Integer parameter), fails when run: the FMU refuses nSubSteps = 0 at initialization
-    bad = SMALL + '\n[plants.broken]\nfmu = "suspension"\noutputs = ["y"]\nstart = { nSubSteps = 0 }\n'
+    bad = SMALL + '\n[plants.broken]\nfmu = "suspension"\noutputs = ["y"]\nstart = { nSubSteps = 0 }\n' + "".join(
+        f'\n[[cases]]\nplant = "{p}"\ntarget = "t"\nmethod = "{m}"\n'          # one good case beside the two broken
+        for p, m in (("broken", "pt"), ("linear", "frf"), ("broken", "frf")))
     out = tmp_path / "out"
     df = run_campaign(_write(tmp_path, bad), out, workers=2, progress=True)
     broken = df[df.plant == "broken"]

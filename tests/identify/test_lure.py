@@ -186,15 +186,17 @@ def test_hysteresis_operators_predict_an_elastomer_mount_where_static_functions_
     rig, model, (u, y), (fresh, y2) = _identified("bouc-wen", "broadband")
     y2 = y2[:, 0]
     args = ([(u, y)], model.n_taps, rig.step_size, float(model.operating_point[0]))
-    with_ops = fit_lure(*args, g0=model.taps[:, 0, 0], hysteresis=True)
+    auto = fit_lure(*args, g0=model.taps[:, 0, 0])                   # both structures, with and without operators
+    assert auto.widths == HYSTERESIS_WIDTHS and len(auto.info["structures_db"]) == 4
     static = fit_lure(*args, g0=model.taps[:, 0, 0], hysteresis=False)
-    auto = fit_lure(*args, g0=model.taps[:, 0, 0])
+    # hysteresis=True fits what auto kept (one structure here: auto's other fits are above)
+    with_ops = fit_lure(*args, g0=model.taps[:, 0, 0], hysteresis=True, structure=auto.structure)
+    assert with_ops.widths == HYSTERESIS_WIDTHS and static.widths == ()
+    assert np.array_equal(with_ops.theta, auto.theta) and np.array_equal(with_ops.g_u, auto.g_u)
     own, own_static = _nee_dyn(with_ops.simulate(fresh)[:, 0], y2), _nee_dyn(static.simulate(fresh)[:, 0], y2)
     linear = _nee_dyn(model.predict(fresh)[:, 0], y2)
     # measured: -30.0 dB with the operators, -18.7 without, -13.6 for the linear model
     assert own < own_static - 6 and own < linear - 10, (own, own_static, linear)
-    assert with_ops.widths == HYSTERESIS_WIDTHS and static.widths == ()
-    assert auto.widths == HYSTERESIS_WIDTHS and len(auto.info["structures_db"]) == 4
     with pytest.raises(DfidConfigError, match="hysteresis must be") as exc:
         fit_lure(*args, hysteresis="yes")
     assert exc.value.field == "hysteresis"
