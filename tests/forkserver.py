@@ -108,6 +108,7 @@ class ForkServer:
             kind, pid, *rest = line.split()
             if kind == "started":
                 with self._lock:
+                    self._exits[int(pid)] = Future()     # a new child (its pid may be an earlier child's, reaped)
                     self._started.pop(0).set_result(int(pid))
             else:
                 self.ended(int(pid)).set_result(int(rest[0]))

@@ -294,10 +294,8 @@ def _given_model(spec, rig):
 
 
 def _model_for(spec, rig, target, progress):
-    from .identify import LinearModel
-
     if spec.model is not None:
-        return LinearModel.load(spec.model)
+        return _given_model(spec, rig)
     from .progress import slow_step
 
     with slow_step("identify: identifying the rig's linear model from the target (--model FILE skips it)",
