@@ -37,7 +37,7 @@ from .archive import extract_fmu, read_fmu_description
 from .base import Rig, as_seconds
 from .divergence import DIVERGENCE_FACTOR, GROWTH_FACTOR, DivergenceMonitor, likely_cause, oscillates
 from .me import check_me_substeps
-from .repeat import PROBE_SAMPLES, RESET_MODES, difference_text, first_difference, probe_drive
+from .repeat import RESET_MODES, difference_text, first_difference, probe_drive
 from .stepsize import declared_step, resolve_step_size
 from .variables import IoPlan, VariableTable
 
@@ -264,7 +264,7 @@ class FmuRig(Rig):
         """The probe that ``check_repeatability=True`` plays when opening (see the class), played now.
 
         For a caller that checks its other inputs before spending the probe's plays: ``dfid run``
-        opens the rig with ``check_repeatability=False``, checks the target file, then calls this.
+        opens the rig with ``check_repeatability=False``, checks its input files, then calls this.
         A refused FMU closes the rig (:class:`~dfid_fmi.errors.NotRepeatableError`)."""
         with self._closed_on_failure():
             self._check_repeatability()
